@@ -1,0 +1,1 @@
+"""MuJoCo plants, one module each with its MJCF model beside it."""

@@ -1,0 +1,222 @@
+"""Cart-pole balancing (paper section V-A) on MuJoCo, observed through positions only.
+
+Physics: ``cartpole.xml`` beside this file, the classic model of Barto, Sutton &
+Anderson (1983). Task: reach |x| <= 0.1 m and |angle| <= 0.1 rad (reward 0, else
+-1 per step, eq. 67) without failing (|angle| > 0.7 rad or |x| > 2.4 m), which
+ends the episode and counts -1 for every remaining step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from mujoco import batch as mjbatch
+
+__all__ = ["CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations"]
+
+XML_PATH = Path(__file__).with_name("cartpole.xml")
+
+
+@dataclass(frozen=True)
+class CartPoleParams:
+    """Physical and task parameters (defaults: Barto et al. 1983 and eq. 67).
+
+    Attributes
+    ----------
+    mass_cart, mass_pole : float
+        kg.
+    half_length : float
+        Distance pivot to pole centre of mass, m (a uniform rod of twice this length).
+    gravity : float
+        m/s^2.
+    force_max : float
+        Actuator limit, N (the control is clipped to +-force_max).
+    control_period : float
+        s between control steps.
+    substeps : int
+        Physics steps per control step (timestep = control_period / substeps).
+    cart_damping, pole_damping : float
+        Viscous joint damping (N s/m, N m s/rad); 0 is frictionless.
+    x_limit, angle_limit : float
+        Failure thresholds, m and rad.
+    target_x, target_angle : float
+        The target region of eq. 67, m and rad.
+    sensor_noise_x, sensor_noise_angle : float
+        Standard deviation of Gaussian noise on the observed position and angle.
+    """
+
+    mass_cart: float = 1.0
+    mass_pole: float = 0.1
+    half_length: float = 0.5
+    gravity: float = 9.8
+    force_max: float = 10.0
+    control_period: float = 0.02
+    substeps: int = 1
+    cart_damping: float = 0.0
+    pole_damping: float = 0.0
+    x_limit: float = 2.4
+    angle_limit: float = 0.7
+    target_x: float = 0.1
+    target_angle: float = 0.1
+    sensor_noise_x: float = 0.0
+    sensor_noise_angle: float = 0.0
+
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not np.isfinite(v):
+                raise ValueError(f"cart-pole parameter {f.name} must be finite, got {v}")
+        for name in ("mass_cart", "mass_pole", "half_length", "force_max", "control_period", "x_limit",
+                     "angle_limit", "target_x", "target_angle"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"cart-pole parameter {name} must be > 0, got {getattr(self, name)}")
+        for name in ("cart_damping", "pole_damping", "sensor_noise_x", "sensor_noise_angle", "gravity"):
+            if getattr(self, name) < 0:
+                raise ValueError(f"cart-pole parameter {name} must be >= 0, got {getattr(self, name)}")
+        if int(self.substeps) != self.substeps or self.substeps < 1:
+            raise ValueError(f"substeps must be an int >= 1, got {self.substeps}")
+
+
+def build_model(params: CartPoleParams) -> mujoco.MjModel:
+    """Compile ``cartpole.xml`` and write ``params`` into the model."""
+    model = mujoco.MjModel.from_xml_path(str(XML_PATH))
+    cart = model.body("cart").id
+    pole = model.body("pole").id
+    length = 2 * params.half_length
+    inertia = params.mass_pole * length**2 / 12.0
+    model.body_mass[cart] = params.mass_cart
+    model.body_mass[pole] = params.mass_pole
+    model.body_ipos[pole] = [0.0, 0.0, params.half_length]
+    model.body_inertia[pole] = [inertia, inertia, 1e-6]
+    model.opt.gravity[:] = [0.0, 0.0, -params.gravity]
+    model.opt.timestep = params.control_period / params.substeps
+    model.actuator_ctrlrange[0] = [-params.force_max, params.force_max]
+    model.dof_damping[model.joint("slider").dofadr[0]] = params.cart_damping
+    model.dof_damping[model.joint("hinge").dofadr[0]] = params.pole_damping
+    mujoco.mj_setConst(model, mujoco.MjData(model))
+    return model
+
+
+def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, force):
+    """Cart and pole accelerations of the cart-pole equations (Barto et al. 1983, frictionless
+    or with viscous damping), for the uniform rod with I = m (2l)^2 / 12.
+
+    Returns
+    -------
+    x_ddot, angle_ddot : ndarray
+    """
+    m, M, l, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
+    s, c = np.sin(angle), np.cos(angle)
+    f = np.clip(force, -params.force_max, params.force_max) - params.cart_damping * x_dot
+    tau = -params.pole_damping * angle_dot
+    # Mass matrix [[M+m, m l c], [m l c, 4/3 m l^2]] and generalised forces.
+    m11, m12, m22 = M + m, m * l * c, (4.0 / 3.0) * m * l**2
+    q1 = f + m * l * angle_dot**2 * s
+    q2 = m * g * l * s + tau
+    det = m11 * m22 - m12**2
+    return (m22 * q1 - m12 * q2) / det, (m11 * q2 - m12 * q1) / det
+
+
+@dataclass
+class Outcome:
+    reward: np.ndarray
+    done: np.ndarray
+    fill: np.ndarray
+    failed: np.ndarray
+    diverged: np.ndarray
+
+
+class CartPole:
+    """The cart-pole plant: a value that makes :class:`CartPoleBatch` es.
+
+    Start states are rows (x, angle) or (x, angle, x_dot, angle_dot).
+    Controller inputs are e = w - y with w = 0 and y = (x, angle): R1 sees the
+    cart position, R2 the pole angle (Fig. 2).
+    """
+
+    n_inputs = 2
+
+    def __init__(self, params: CartPoleParams | None = None):
+        self.params = params or CartPoleParams()
+        self.model = build_model(self.params)
+
+    def __reduce__(self):
+        # MjModel is rebuilt from the parameters, so the plant pickles to worker processes.
+        return (CartPole, (self.params,))
+
+    @property
+    def control_period(self) -> float:
+        return self.params.control_period
+
+    def batch(self, n_sims: int, nthread: int = 1) -> "CartPoleBatch":
+        return CartPoleBatch(self, n_sims, nthread)
+
+    def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int):
+        p = self.params
+        if p.sensor_noise_x == 0 and p.sensor_noise_angle == 0:
+            return None
+        scale = np.array([p.sensor_noise_x, p.sensor_noise_angle])
+        return rng.standard_normal((n_trials, horizon, 2)) * scale
+
+
+class CartPoleBatch:
+    """N cart-poles stepped in lockstep by ``mujoco.batch.Batch``."""
+
+    n_inputs = 2
+
+    def __init__(self, plant: CartPole, n_sims: int, nthread: int = 1):
+        if n_sims < 1:
+            raise ValueError(f"n_sims must be >= 1, got {n_sims}")
+        self.plant = plant
+        self.params = plant.params
+        self.n_sims = int(n_sims)
+        self.sim = mjbatch.Batch(plant.model, self.n_sims, nthread=nthread)
+        self.qpos = self.sim.bind("qpos")
+        self.qvel = self.sim.bind("qvel")
+        self.ctrl = self.sim.bind("ctrl")
+
+    def reset(self, starts) -> None:
+        starts = np.asarray(starts, dtype=float)
+        if starts.ndim != 2 or starts.shape[0] != self.n_sims or starts.shape[1] not in (2, 4):
+            raise ValueError(
+                f"starts must be ({self.n_sims}, 2) rows (x, angle) or ({self.n_sims}, 4) rows "
+                f"(x, angle, x_dot, angle_dot), got shape {starts.shape}"
+            )
+        if not np.all(np.isfinite(starts)):
+            raise ValueError("starts contain NaN or inf")
+        self.sim.reset()
+        self.qpos[:] = starts[:, :2]
+        self.qvel[:] = starts[:, 2:4] if starts.shape[1] == 4 else 0.0
+        self.ctrl[:] = 0.0
+
+    def controller_inputs(self, sensor_noise=None) -> np.ndarray:
+        y = self.qpos if sensor_noise is None else self.qpos + sensor_noise
+        return -y  # e = w - y with w = 0
+
+    def apply(self, u) -> None:
+        self.ctrl[:, 0] = u
+        self.sim.step(nstep=self.params.substeps)
+
+    def state(self) -> np.ndarray:
+        return np.concatenate([self.qpos, self.qvel], axis=1)
+
+    def in_target(self) -> np.ndarray:
+        p = self.params
+        return (np.abs(self.qpos[:, 0]) <= p.target_x) & (np.abs(self.qpos[:, 1]) <= p.target_angle)
+
+    def outcome(self) -> Outcome:
+        p = self.params
+        x = self.qpos[:, 0]
+        angle = self.qpos[:, 1]
+        finite = np.isfinite(x) & np.isfinite(angle) & np.all(np.isfinite(self.qvel), axis=1)
+        # A simulation MuJoCo stopped stepping (its warnings rose) counts as diverged too.
+        diverged = ~finite | (self.sim.status != 0)
+        with np.errstate(invalid="ignore"):
+            failed = diverged | (np.abs(x) > p.x_limit) | (np.abs(angle) > p.angle_limit)
+            target = (np.abs(x) <= p.target_x) & (np.abs(angle) <= p.target_angle)
+        reward = np.where(target & ~failed, 0.0, -1.0)
+        fill = np.full(self.n_sims, -1.0)
+        return Outcome(reward, failed, fill, failed, diverged)
