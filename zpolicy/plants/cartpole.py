@@ -15,7 +15,10 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
-__all__ = ["CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations"]
+__all__ = [
+    "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
+    "discrete_lqr", "run_state_feedback",
+]
 
 XML_PATH = Path(__file__).with_name("cartpole.xml")
 
@@ -220,3 +223,65 @@ class CartPoleBatch:
         reward = np.where(target & ~failed, 0.0, -1.0)
         fill = np.full(self.n_sims, -1.0)
         return Outcome(reward, failed, fill, failed, diverged)
+
+
+def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
+    """Continuous-time linearisation at the upright rest state, state (x, angle, x_dot, angle_dot).
+
+    Returns
+    -------
+    A : ndarray, shape (4, 4)
+    B : ndarray, shape (4, 1)
+    """
+    m, M, l, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
+    m11, m12, m22 = M + m, m * l, (4.0 / 3.0) * m * l**2
+    det = m11 * m22 - m12**2
+    A = np.zeros((4, 4))
+    A[0, 2] = A[1, 3] = 1.0
+    # d(accelerations)/d(angle, x_dot, angle_dot, force) of analytic_accelerations at rest
+    A[2, 1] = -m12 * m * g * l / det
+    A[3, 1] = m11 * m * g * l / det
+    A[2, 2] = -m22 * params.cart_damping / det
+    A[3, 2] = m12 * params.cart_damping / det
+    A[2, 3] = m12 * params.pole_damping / det
+    A[3, 3] = -m11 * params.pole_damping / det
+    B = np.array([[0.0], [0.0], [m22 / det], [-m12 / det]])
+    return A, B
+
+
+def discrete_lqr(params: CartPoleParams, q, r: float):
+    """Full-state discrete LQR gain K (u = -K s) for the zero-order-hold discretisation.
+
+    Returns
+    -------
+    K : ndarray, shape (1, 4)
+    P : ndarray, shape (4, 4)
+        Solution of the discrete algebraic Riccati equation.
+    """
+    from scipy import linalg, signal
+
+    A, B = linearise(params)
+    Ad, Bd, *_ = signal.cont2discrete((A, B, np.eye(4), np.zeros((4, 1))), params.control_period)
+    Q = np.diag(np.asarray(q, dtype=float))
+    R = np.array([[float(r)]])
+    P = linalg.solve_discrete_are(Ad, Bd, Q, R)
+    K = np.linalg.solve(R + Bd.T @ P @ Bd, Bd.T @ P @ Ad)
+    return K, P
+
+
+def run_state_feedback(plant: CartPole, K, starts, horizon: int) -> np.ndarray:
+    """Returns of u = -K s (full state, noise-free) from each start row, eq. 67 rewards."""
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    n = starts.shape[0]
+    batch = plant.batch(n)
+    batch.reset(starts)
+    K = np.asarray(K, dtype=float).reshape(1, 4)
+    total = np.zeros(n)
+    active = np.ones(n, dtype=bool)
+    for t in range(horizon):
+        u = -(batch.state() @ K.T)[:, 0]
+        batch.apply(np.where(active, u, 0.0))
+        out = batch.outcome()
+        total += np.where(active, out.reward, -1.0)
+        active &= ~out.done
+    return total

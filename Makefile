@@ -1,0 +1,41 @@
+# Set-up and entry points. Needs only python3 and make: the first target that needs
+# the environment creates .venv/ from uv.lock (bootstrapping uv with pip if missing).
+SHELL := /bin/bash
+PYTHON ?= python3
+VENV := .venv
+UV_VERSION := 0.13.8
+UV := $(shell command -v uv 2>/dev/null || echo $(VENV)-tools/bin/uv)
+BIN := $(VENV)/bin
+export PATH := $(CURDIR)/$(BIN):$(PATH)
+export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
+export DVC_NO_ANALYTICS := 1
+
+.PHONY: all setup test repro smoke bench params diff clean
+
+all: test
+
+$(VENV)-tools/bin/uv:
+	$(PYTHON) -m venv $(VENV)-tools
+	$(VENV)-tools/bin/pip install --quiet "uv==$(UV_VERSION)"
+
+$(VENV)/.synced: uv.lock pyproject.toml | $(UV)
+	$(UV) sync --frozen --all-extras --python $(PYTHON)
+	touch $@
+
+setup: $(VENV)/.synced  ## create .venv from uv.lock
+
+test: setup  ## run the test suite
+	$(BIN)/python -m pytest
+
+repro: setup  ## regenerate every figure and metric (the full pipeline)
+	$(BIN)/python -m pipeline.compose --check
+	$(BIN)/dvc repro
+
+params: setup  ## recompose params.yaml from conf/
+	$(BIN)/python -m pipeline.compose
+
+bench: setup  ## closed-loop vs raw MuJoCo throughput
+	$(BIN)/python -m pipeline.bench
+
+clean:
+	rm -rf $(VENV) $(VENV)-tools outputs multirun

@@ -1,0 +1,3 @@
+degrees: [4]
+sigma: 0.1
+mode: output

@@ -1,0 +1,3 @@
+# @package _global_
+# The paper's sizes (the defaults of the experiment groups).
+profile: full

@@ -1,0 +1,15 @@
+# @package _global_
+# A small, fast version of the whole pipeline, used by CI.
+profile: smoke
+cartpole:
+  learner:
+    updates: 3
+    horizon: 250
+  train:
+    runs: 2
+  demo:
+    horizon: 500
+  generalise:
+    positions: {low: -1.0, high: 1.0, count: 3}
+    angles: {low: -0.1, high: 0.1, count: 2}
+    horizon: 250

@@ -1,0 +1,129 @@
+# The pipeline: `dvc repro` regenerates every figure and metric from nothing.
+# Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params);
+# its params: list names exactly the keys it reads.
+vars:
+  - app: --config-dir . --config-name params
+
+stages:
+  demonstrate:
+    foreach: [cartpole]
+    do:
+      cmd: python -m pipeline.demonstrate ${app} exp=${item}
+      deps:
+        - pipeline/demonstrate.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - zpolicy
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.demo
+      outs:
+        - data/${item}/demo.npz
+        - data/${item}/demo.json
+
+  imitate:
+    foreach: [cartpole]
+    do:
+      cmd: python -m pipeline.imitate ${app} exp=${item}
+      deps:
+        - data/${item}/demo.npz
+        - pipeline/imitate.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - zpolicy
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.policy
+        - ${item}.imitate
+        - ${item}.train.start
+        - ${item}.learner.horizon
+      outs:
+        - data/${item}/initial.json
+
+  train:
+    foreach:
+      cartpole-reg: {experiment: cartpole, variant: reg}
+      cartpole-unreg: {experiment: cartpole, variant: unreg}
+    do:
+      cmd: python -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
+      deps:
+        - data/${item.experiment}/initial.json
+        - pipeline/train.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - zpolicy
+      params:
+        - seed
+        - workers
+        - ${item.experiment}.plant
+        - ${item.experiment}.policy
+        - ${item.experiment}.learner
+        - ${item.experiment}.train
+      outs:
+        - data/${item.experiment}/train/${item.variant}
+
+  anchor:
+    cmd: python -m pipeline.anchor ${app}
+    deps:
+      - pipeline/anchor.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - zpolicy
+    params:
+      - cartpole.plant
+      - cartpole.anchor
+      - cartpole.train.start
+      - cartpole.learner.horizon
+    outs:
+      - data/cartpole/anchor.json
+
+  generalise:
+    cmd: python -m pipeline.generalise ${app}
+    deps:
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - pipeline/generalise.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - zpolicy
+    params:
+      - cartpole.plant
+      - cartpole.policy
+      - cartpole.generalise
+      - cartpole.train.variants
+    outs:
+      - data/cartpole/generalise.json
+
+  render:
+    foreach: [cartpole]
+    do:
+      cmd: python -m pipeline.render ${app} exp=${item}
+      deps:
+        - data/cartpole/train/reg
+        - data/cartpole/train/unreg
+        - data/cartpole/generalise.json
+        - data/cartpole/anchor.json
+        - data/cartpole/initial.json
+        - data/cartpole/demo.json
+        - pipeline/render.py
+        - pipeline/app.py
+      params:
+        - ${item}.learner
+      outs:
+        - reports/figures/fig3.png:
+            cache: false
+        - reports/plots/fig3.csv:
+            cache: false
+      metrics:
+        - reports/metrics/cartpole.json:
+            cache: false
+
+plots:
+  - reports/plots/fig3.csv:
+      x: update
+      y: [reg_mean, unreg_mean, lqr_anchor]
+      title: "Fig. 3: reward improvement with and without the regularisation term"
+      x_label: parameter update
+      y_label: reward

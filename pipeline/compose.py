@@ -1,0 +1,50 @@
+"""Compose ``conf/`` into ``params.yaml`` (``dvc repro`` never composes; DVC's ``exp run -S`` does).
+
+``python -m pipeline.compose [overrides...]`` writes params.yaml;
+``--check`` exits 1 if the committed params.yaml differs from the composition.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from omegaconf import OmegaConf
+
+from pipeline.app import CONF, ROOT
+from pipeline.config import check
+
+
+def compose(overrides=()) -> str:
+    from hydra import compose as hydra_compose
+    from hydra import initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = hydra_compose(config_name="config", overrides=list(overrides))
+    check(cfg)
+    return OmegaConf.to_yaml(cfg, resolve=True)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. profile=smoke")
+    parser.add_argument("--check", action="store_true", help="compare with params.yaml instead of writing")
+    parser.add_argument("--output", default=str(ROOT / "params.yaml"))
+    args = parser.parse_args(argv)
+    text = compose(args.overrides)
+    if args.check:
+        with open(args.output) as fh:
+            current = fh.read()
+        if current != text:
+            print(f"{args.output} is not the composition of conf/ {args.overrides}; run `python -m pipeline.compose`")
+            return 1
+        print(f"{args.output} matches conf/")
+        return 0
+    with open(args.output, "w") as fh:
+        fh.write(text)
+    print(f"wrote {args.output}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,93 @@
+"""Shared test helpers: random stable z-policies built from their poles, and eq. 55 by hand."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+
+def random_poles(rng: np.random.Generator, n_poles: int, max_radius: float = 0.85) -> np.ndarray:
+    """``n_poles`` poles strictly inside the circle of radius ``max_radius``, closed under conjugation.
+
+    Complex poles come in conjugate pairs so that ``np.poly`` gives a real polynomial.
+    """
+    poles = []
+    while len(poles) < n_poles:
+        radius = rng.uniform(0.05, max_radius)
+        if n_poles - len(poles) >= 2 and rng.random() < 0.5:
+            angle = rng.uniform(0.1, np.pi - 0.1)
+            p = radius * np.exp(1j * angle)
+            poles += [p, np.conj(p)]
+        else:
+            poles.append(radius * rng.choice([-1.0, 1.0]))
+    return np.asarray(poles, dtype=complex)
+
+
+def stable_ba(rng: np.random.Generator, degree: int, max_radius: float = 0.85):
+    """Numerator, denominator (powers of z^-1, a[0] = 1) and poles of a random stable policy."""
+    poles = random_poles(rng, degree - 1, max_radius)
+    a = np.real(np.poly(poles)) if degree > 1 else np.array([1.0])
+    b = rng.normal(size=degree)
+    return b, a, poles
+
+
+def eq55_filter(theta, degree: int, e) -> np.ndarray:
+    """Eq. 55 written out as a loop, straight from theta, zeros before t = 0.
+
+    a(t) = e(t+1-m) theta_1 + ... + e(t) theta_m + a(t+1-m) theta_(m+1) + ... + a(t-1) theta_(2m-1)
+    (the paper's 1-based theta_i is ``theta[i-1]`` here). ``e`` has shape (..., horizon).
+    """
+    theta = np.asarray(theta, dtype=float)
+    e = np.asarray(e, dtype=float)
+    m = degree
+    out = np.zeros_like(e)
+    horizon = e.shape[-1]
+    for t in range(horizon):
+        acc = np.zeros(e.shape[:-1])
+        for i in range(1, m + 1):  # theta_i weights e(t + i - m)
+            k = t + i - m
+            if k >= 0:
+                acc = acc + theta[i - 1] * e[..., k]
+        for i in range(1, m):  # theta_(m+i) weights a(t + i - m)
+            k = t + i - m
+            if k >= 0:
+                acc = acc + theta[m + i - 1] * out[..., k]
+        out[..., t] = acc
+    return out
+
+
+def eq57_rows(e, fed_back, degree: int) -> np.ndarray:
+    """Regressor rows of eq. 57 by hand: [e(t+1-m) .. e(t), a(t+1-m) .. a(t-1)], zeros before t = 0.
+
+    ``e`` and ``fed_back`` have shape (horizon,); returns (horizon, 2*degree - 1).
+    """
+    e = np.asarray(e, dtype=float)
+    fed_back = np.asarray(fed_back, dtype=float)
+    m = degree
+    horizon = e.shape[0]
+    rows = np.zeros((horizon, 2 * m - 1))
+    for t in range(horizon):
+        for i in range(1, m + 1):
+            k = t + i - m
+            rows[t, i - 1] = e[k] if k >= 0 else 0.0
+        for i in range(1, m):
+            k = t + i - m
+            rows[t, m + i - 1] = fed_back[k] if k >= 0 else 0.0
+    return rows
+
+
+def assert_same_roots(actual, expected, tol: float) -> None:
+    """Every root of ``expected`` has its own root of ``actual`` within ``tol`` (greedy matching)."""
+    actual = list(np.asarray(actual, dtype=complex))
+    expected = np.asarray(expected, dtype=complex)
+    assert len(actual) == len(expected), f"{len(actual)} roots, expected {len(expected)}"
+    for r in expected:
+        dist = [abs(r - x) for x in actual]
+        j = int(np.argmin(dist))
+        assert dist[j] < tol, f"no root within {tol} of {r}; closest {actual[j]}"
+        actual.pop(j)
+
+
+@pytest.fixture
+def rng() -> np.random.Generator:
+    return np.random.default_rng(20240601)

@@ -1,0 +1,64 @@
+<!--
+  RoboCup middle-size-league ball interception (paper section V-B).
+
+  Robot: a holonomic (omni-wheel) base, 30 kg, 0.8 m tall, 0.40 m x 0.50 m
+  footprint. Its wheels are not modelled: two world-frame slides and a yaw hinge
+  carry it, declared in that order so that the slides stay in the world frame
+  whatever the heading. Velocity actuators stand for the wheel speed loops; their
+  force limits bound the acceleration (90 N / 30 kg = 3 m/s^2, 20 N m / 1.0 kg m^2
+  = 20 rad/s^2). The base never touches the floor (contype 2 / conaffinity 2 do
+  not meet the floor's 1 / 1), so the slides alone hold it.
+
+  Dribbling device: a bumper whose face is 0.22 m ahead of the base centre and
+  two short arms, 0.07 m long (about a third of the ball diameter, as the MSL
+  rules allow), with inner faces at y = +-0.13 m: a mouth 0.26 m wide for a
+  0.22 m ball. A ball resting on the bumper face is held laterally to about
+  +-0.03 m by the arm tips.
+
+  Ball: FIFA size 5 (radius 0.11 m, 0.43 kg, a thin shell: I = 2/3 m r^2) on a
+  free joint. condim 6 with rolling friction 0.006 m gives a rolling deceleration
+  of about mu_roll g / (r (1 + 2/3)) = 0.32 m/s^2. The ball has priority 1 over
+  the floor (its friction and condim are used for ball-floor contacts); the
+  robot's geoms have priority 2, so robot-ball contacts use the bumper's
+  friction and its underdamped solref, which makes the ball bounce off.
+
+  The Python plant (ball_interception.py) writes masses, the ball's size and
+  friction, the actuator gains and limits, the bumper restitution and the
+  timestep from its parameters, so the numbers here are only the defaults.
+-->
+<mujoco model="ball_interception">
+  <compiler angle="radian" autolimits="true"/>
+  <option timestep="0.0033333333333333" gravity="0 0 -9.81" integrator="implicitfast"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="1" condim="3"
+          friction="0.8 0.005 0.006" rgba="0.2 0.5 0.2 1"/>
+    <body name="robot" pos="0 0 0">
+      <joint name="robot_x" type="slide" axis="1 0 0"/>
+      <joint name="robot_y" type="slide" axis="0 1 0"/>
+      <joint name="robot_yaw" type="hinge" axis="0 0 1"/>
+      <!-- uniform box 0.40 x 0.50 x 0.80 m of 30 kg -->
+      <inertial pos="0 0 0.4" mass="30" diaginertia="2.225 2.0 1.025"/>
+      <geom name="chassis" type="box" size="0.2 0.25 0.38" pos="0 0 0.42" contype="2" conaffinity="2"
+            priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.2 0.2 0.2 1"/>
+      <geom name="bumper" type="box" size="0.01 0.13 0.06" pos="0.21 0 0.11" contype="2" conaffinity="2"
+            priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.8 0.1 0.1 1"/>
+      <geom name="arm_left" type="box" size="0.035 0.02 0.06" pos="0.255 0.15 0.11" contype="2"
+            conaffinity="2" priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2"
+            rgba="0.8 0.1 0.1 1"/>
+      <geom name="arm_right" type="box" size="0.035 0.02 0.06" pos="0.255 -0.15 0.11" contype="2"
+            conaffinity="2" priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2"
+            rgba="0.8 0.1 0.1 1"/>
+    </body>
+    <body name="ball" pos="2.33 0 0.11">
+      <freejoint name="ball"/>
+      <inertial pos="0 0 0" mass="0.43" diaginertia="0.0034687 0.0034687 0.0034687"/>
+      <geom name="ball" type="sphere" size="0.11" contype="3" conaffinity="3" priority="1" condim="6"
+            friction="0.8 0.005 0.006" rgba="1 0.5 0 1"/>
+    </body>
+  </worldbody>
+  <actuator>
+    <velocity name="vx" joint="robot_x" kv="300" ctrlrange="-3 3" forcerange="-90 90"/>
+    <velocity name="vy" joint="robot_y" kv="300" ctrlrange="-3 3" forcerange="-90 90"/>
+    <velocity name="yaw_rate" joint="robot_yaw" kv="10" ctrlrange="-6 6" forcerange="-20 20"/>
+  </actuator>
+</mujoco>
