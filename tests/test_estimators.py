@@ -131,12 +131,20 @@ def test_paper_lam_is_alpha_over_det_plus_one(rng):
     assert result.lam == pytest.approx(alpha / (det + 1.0), rel=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1.0, 10.0, 100.0, 1e3])
 @pytest.mark.parametrize("n_trials, d", [(2, 5), (29, 38), (10, 38)])
-def test_paper_lam_is_alpha_for_singular_F(n_trials, d, rng):
-    psi = rng.normal(size=(n_trials, d))
-    F = psi.T @ psi  # rank n_trials < d
-    # det F is 0 in exact arithmetic: alpha / (0 + 1) = alpha, to rounding
-    assert regularisation_weight(F, 0.01, "paper") == pytest.approx(0.01, rel=1e-12)
+def test_paper_lam_is_alpha_for_singular_F(n_trials, d, scale, rng):
+    # The paper's own setting is 29 trials for 38 parameters (3/2 n trials per update,
+    # two controllers of 19 parameters): F has rank 29 whatever the scale of the scores,
+    # so det F = 0 and eq. 65 gives lam = alpha / (0 + 1) = alpha. Several draws, since
+    # a wrong answer may depend on the rounding noise in F's zero eigenvalues.
+    lams = []
+    for _ in range(8):
+        psi = scale * rng.normal(size=(n_trials, d))
+        F = psi.T @ psi  # rank n_trials < d
+        assert np.linalg.matrix_rank(F) == n_trials
+        lams.append(regularisation_weight(F, 0.01, "paper"))
+    np.testing.assert_allclose(lams, 0.01, rtol=1e-12)
     F_exact = np.zeros((3, 3))
     assert regularisation_weight(F_exact, 0.01, "paper") == 0.01
 
@@ -175,16 +183,17 @@ def test_trace_lam_and_pinv_lam(rng):
 # --------------------------------------------------------------------------- singular F (29 trials, 38 params)
 
 
+@pytest.mark.parametrize("scale", [1.0, 10.0])
 @pytest.mark.parametrize("regulariser", ["paper", "fixed"])
-def test_singular_F_regularised_equals_ridge(regulariser, rng):
-    dlogpi, rewards = _random_problem(rng, 29, 6, 38)
+def test_singular_F_regularised_equals_ridge(regulariser, scale, rng):
+    dlogpi, rewards = _random_problem(rng, 29, 6, 38, scale=scale)
     assert np.linalg.matrix_rank(_fisher(dlogpi, "constant")) == 29
     alpha = 0.01
     result = enac(dlogpi, rewards, alpha=alpha, regulariser=regulariser)
     assert result.lam == pytest.approx(alpha, rel=1e-12)  # det F = 0 for "paper"
     assert result.rank == 29 and result.cond == np.inf
     w, b = _ridge_reference(dlogpi, rewards, "constant", alpha)
-    # F + lam I has condition ~ max eig / lam ~ 1e4; 1e-7 relative covers that rounding
+    # F + lam I has condition ~ max eig / lam <= 1e7; 1e-7 relative covers that rounding
     assert np.all(np.isfinite(result.gradient))
     np.testing.assert_allclose(result.gradient, w, rtol=1e-7, atol=1e-7 * np.abs(w).max())
     assert result.baseline == pytest.approx(b[0], rel=1e-7)

@@ -165,6 +165,15 @@ def test_spectral_radius_batched_equals_numpy_roots(rng):
     np.testing.assert_array_equal(spectral_radius(np.ones((4, 1))), np.zeros(4))
 
 
+def test_spectral_radius_keeps_leading_shape():
+    # Documented as "(..., m) -> one radius per denominator": a single denominator (m,)
+    # gives a scalar, a (2, 3, m) stack gives (2, 3).
+    a = np.array([1.0, -0.5])  # pole at 0.5
+    assert np.shape(spectral_radius(a)) == ()
+    assert float(spectral_radius(a)) == pytest.approx(0.5, rel=1e-15)
+    assert spectral_radius(np.tile(a, (2, 3, 1))).shape == (2, 3)
+
+
 @pytest.mark.parametrize(
     "poles, margin, stable",
     [

@@ -54,3 +54,24 @@ class Plant(Protocol):
 
     def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int) -> np.ndarray | None:
         """Sensor noise for whole episodes, (n_trials, horizon, n_inputs), or None if noise-free."""
+
+
+_BAD_STATE_WARNINGS = None
+
+
+def unstable_mask(sim) -> np.ndarray:
+    """Simulations of a ``mujoco.batch.Batch`` that hit MuJoCo's bad-state warnings since reset.
+
+    MuJoCo resets a simulation whose qpos, qvel, qacc or ctrl turn NaN, inf or huge
+    and raises the warning counter, so a diverged simulation does not show NaN in its
+    state: the counters (and ``status``) are what tell.
+    """
+    global _BAD_STATE_WARNINGS
+    if _BAD_STATE_WARNINGS is None:
+        import mujoco
+
+        w = mujoco.mjtWarning
+        _BAD_STATE_WARNINGS = [int(w.mjWARN_BADQPOS), int(w.mjWARN_BADQVEL), int(w.mjWARN_BADQACC),
+                               int(w.mjWARN_BADCTRL)]
+    counts = sim.warning[:, _BAD_STATE_WARNINGS, 0]
+    return (counts.sum(axis=1) > 0) | (np.asarray(sim.status) != 0)

@@ -15,6 +15,8 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from .base import unstable_mask
+
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
     "discrete_lqr", "run_state_feedback",
@@ -215,8 +217,8 @@ class CartPoleBatch:
         x = self.qpos[:, 0]
         angle = self.qpos[:, 1]
         finite = np.isfinite(x) & np.isfinite(angle) & np.all(np.isfinite(self.qvel), axis=1)
-        # A simulation MuJoCo stopped stepping (its warnings rose) counts as diverged too.
-        diverged = ~finite | (self.sim.status != 0)
+        # MuJoCo resets a simulation whose state blew up, so its warning counters tell.
+        diverged = ~finite | unstable_mask(self.sim)
         with np.errstate(invalid="ignore"):
             failed = diverged | (np.abs(x) > p.x_limit) | (np.abs(angle) > p.angle_limit)
             target = (np.abs(x) <= p.target_x) & (np.abs(angle) <= p.target_angle)
