@@ -6,7 +6,7 @@ vars:
 
 stages:
   demonstrate:
-    foreach: [cartpole]
+    foreach: [cartpole, robot]
     do:
       cmd: python -m pipeline.demonstrate ${app} exp=${item}
       deps:
@@ -23,7 +23,7 @@ stages:
         - data/${item}/demo.json
 
   imitate:
-    foreach: [cartpole]
+    foreach: [cartpole, robot]
     do:
       cmd: python -m pipeline.imitate ${app} exp=${item}
       deps:
@@ -46,6 +46,7 @@ stages:
     foreach:
       cartpole-reg: {experiment: cartpole, variant: reg}
       cartpole-unreg: {experiment: cartpole, variant: unreg}
+      robot-enac: {experiment: robot, variant: enac}
     do:
       cmd: python -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
       deps:
@@ -96,31 +97,87 @@ stages:
     outs:
       - data/cartpole/generalise.json
 
-  render:
-    foreach: [cartpole]
-    do:
-      cmd: python -m pipeline.render ${app} exp=${item}
-      deps:
-        - data/cartpole/train/reg
-        - data/cartpole/train/unreg
-        - data/cartpole/generalise.json
-        - data/cartpole/anchor.json
-        - data/cartpole/initial.json
-        - data/cartpole/demo.json
-        - pipeline/render.py
-        - pipeline/app.py
-      params:
-        - ${item}.learner
-      outs:
-        - reports/figures/fig3.png:
-            cache: false
-        - reports/plots/fig3.csv:
-            cache: false
-      metrics:
-        - reports/metrics/cartpole.json:
-            cache: false
+  evaluate:
+    cmd: python -m pipeline.evaluate ${app}
+    deps:
+      - data/robot/train/enac
+      - pipeline/evaluate.py
+      - pipeline/robot.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - zpolicy
+    params:
+      - seed
+      - robot.plant
+      - robot.policy
+      - robot.learner.horizon
+      - robot.train.start
+      - robot.evaluate
+    outs:
+      - data/robot/evaluate.json
+
+  fig3:
+    # Figure 3 and the cart-pole metrics
+    cmd: python -m pipeline.render ${app} exp=cartpole
+    deps:
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - data/cartpole/generalise.json
+      - data/cartpole/anchor.json
+      - data/cartpole/initial.json
+      - data/cartpole/demo.json
+      - pipeline/render.py
+      - pipeline/app.py
+    params:
+      - cartpole.learner
+    outs:
+      - reports/figures/fig3.png:
+          cache: false
+      - reports/plots/fig3.csv:
+          cache: false
+    metrics:
+      - reports/metrics/cartpole.json:
+          cache: false
+
+  fig4_5:
+    # Figures 4 and 5 and the robot metrics
+    cmd: python -m pipeline.render ${app} exp=robot
+    deps:
+      - data/robot/train/enac
+      - data/robot/evaluate.json
+      - data/robot/demo.npz
+      - data/robot/demo.json
+      - data/robot/initial.json
+      - pipeline/render.py
+      - pipeline/robot.py
+      - pipeline/app.py
+    params:
+      - robot.learner
+    outs:
+      - reports/figures/fig4.png:
+          cache: false
+      - reports/plots/fig4.csv:
+          cache: false
+      - reports/figures/fig5.png:
+          cache: false
+      - reports/plots/fig5.csv:
+          cache: false
+    metrics:
+      - reports/metrics/robot.json:
+          cache: false
 
 plots:
+  - reports/plots/fig5.csv:
+      x: update
+      y: [mean, min, max]
+      title: "Fig. 5: reward history of the ball interception"
+      x_label: parameter update
+      y_label: mean trial reward
+  - reports/plots/fig4.csv:
+      x: distance
+      y: speed
+      template: scatter
+      title: "Fig. 4: commanded speed against estimated ball distance"
   - reports/plots/fig3.csv:
       x: update
       y: [reg_mean, unreg_mean, lqr_anchor]

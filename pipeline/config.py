@@ -27,6 +27,9 @@ SUB_KEYS = {
     ("cartpole", "generalise"): {"positions", "angles", "horizon"},
     ("robot", "imitate"): {"ridge"},
     ("robot", "train"): {"runs", "start", "variants"},
+    ("robot", "demo"): {"cruise_speed", "creep_speed", "brake_gain", "hand_rate", "reaction_delay", "jitter_std",
+                        "jitter_time", "max_time"},
+    ("robot", "evaluate"): {"trials"},
 }
 POLICY_KEYS = {"degrees", "sigma", "mode"}
 

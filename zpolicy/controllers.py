@@ -39,11 +39,12 @@ class SumController:
     mode: str = "output"
 
     def __post_init__(self):
-        degrees = tuple(int(d) for d in self.degrees)
+        degrees = tuple(self.degrees)
         if not degrees:
             raise ValueError("degrees must name at least one z-policy")
         for d in degrees:
-            n_params(d)
+            n_params(d)  # rejects non-integers and degree < 1 with a message naming degree
+        degrees = tuple(int(d) for d in degrees)
         object.__setattr__(self, "degrees", degrees)
         check_mode(self.mode)
         if not (np.isfinite(self.sigma) and self.sigma >= 0):

@@ -51,6 +51,9 @@ class ENACResult:
         ``"lstsq"`` (minimum-norm least squares, baseline unpenalised).
     regulariser : str
     alpha : float
+    fisher_quadratic : float
+        w^T F w / n_trials with the unregularised F: twice the KL divergence
+        (per trial) that a step of length 1 along w would cause, to second order.
     """
 
     gradient: np.ndarray
@@ -61,6 +64,7 @@ class ENACResult:
     method: str
     regulariser: str
     alpha: float
+    fisher_quadratic: float = float("nan")
 
 
 @dataclass(frozen=True)
@@ -100,7 +104,8 @@ def regularisation_weight(F: np.ndarray, alpha: float, regulariser: str = "paper
         Strength, >= 0 (the paper uses 0.01).
     regulariser : {"paper", "fixed", "trace", "pinv"}
         ``paper``: lam = alpha / (det F + 1) (eq. 65), det from ``slogdet`` so it
-        never overflows; a non-positive determinant counts as 0.
+        never overflows; a numerically rank-deficient F or a non-positive determinant
+        counts as det F = 0.
         ``fixed``: lam = alpha. ``trace``: lam = alpha * trace(F) / d, which scales
         with the score like F does. ``pinv``: lam = 0 (the caller takes the
         minimum-norm solution instead).
@@ -121,9 +126,13 @@ def regularisation_weight(F: np.ndarray, alpha: float, regulariser: str = "paper
         return float(alpha)
     if regulariser == "trace":
         return float(alpha * np.trace(F) / F.shape[0])
+    if int(np.linalg.matrix_rank(F)) < F.shape[0]:
+        # Rank-deficient (e.g. 29 trials for 38 parameters): det F is 0 in exact arithmetic,
+        # while slogdet of the round-off eigenvalues returns an arbitrary sign and size.
+        return float(alpha)
     sign, logdet = np.linalg.slogdet(F)
     if sign <= 0 or not np.isfinite(logdet):
-        return float(alpha)  # det F <= 0 (singular in exact arithmetic) counts as 0
+        return float(alpha)  # a non-positive determinant counts as 0
     # alpha / (exp(logdet) + 1) without overflow
     return float(alpha * np.exp(-np.logaddexp(0.0, logdet)))
 
@@ -215,7 +224,8 @@ def enac(dlogpi, rewards, *, baseline: str = "constant", alpha: float = 0.01, re
     base = float(b[0]) if baseline == "constant" else np.asarray(b, dtype=float)
     if not np.all(np.isfinite(w)):
         raise FloatingPointError("eNAC produced a non-finite gradient")
-    return ENACResult(w, base, lam, cond, rank, method, regulariser, float(alpha))
+    quad = float(w @ F @ w) / m
+    return ENACResult(w, base, lam, cond, rank, method, regulariser, float(alpha), quad)
 
 
 def reinforce(dlogpi, rewards) -> ReinforceResult:

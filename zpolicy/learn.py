@@ -22,6 +22,7 @@ from .rollout import rollout
 __all__ = ["LearnerConfig", "seed_streams", "propose_step", "train", "train_parallel", "evaluate"]
 
 STEP_RULES = ("fixed", "line_search")
+STEP_SIZES = ("fixed", "kl")
 GUARDS = ("off", "shrink", "reject")
 ESTIMATORS = ("enac", "reinforce")
 
@@ -50,8 +51,13 @@ class LearnerConfig:
         are each tried on ``line_search_trials`` exploring rollouts and the one
         with the best mean return is kept.
     learning_rate : float
+    step_size : {"fixed", "kl"}
+        ``fixed``: the step is ``learning_rate * g``. ``kl``: the step along the
+        natural gradient w has the length that changes the policy by a KL divergence
+        of ``learning_rate`` per trial (to second order, 1/2 d^T (F/N) d = learning_rate),
+        the usual natural actor-critic step rule; it does not depend on how theta is scaled.
     max_step : float
-        Cap on |delta theta| per update (0: no cap).
+        Cap on |learning_rate * g| per update (0: no cap); line-search scales apply after it.
     guard : {"off", "shrink", "reject"}
         Stability guard: an update that would put a pole at radius >= 1 - guard_margin
         is halved up to ``guard_halvings`` times (``shrink``) or dropped (``reject``).
@@ -70,6 +76,7 @@ class LearnerConfig:
     regulariser: str = "paper"
     step_rule: str = "fixed"
     learning_rate: float = 0.005
+    step_size: str = "fixed"
     max_step: float = 0.0
     guard: str = "off"
     guard_margin: float = 0.0
@@ -91,6 +98,8 @@ class LearnerConfig:
         need(self.regulariser in REGULARISERS, "regulariser", f"one of {REGULARISERS}")
         need(self.step_rule in STEP_RULES, "step_rule", f"one of {STEP_RULES}")
         need(self.learning_rate > 0, "learning_rate", "> 0")
+        need(self.step_size in STEP_SIZES, "step_size", f"one of {STEP_SIZES}")
+        need(not (self.step_size == "kl" and self.estimator != "enac"), "step_size", "'fixed' with reinforce")
         need(self.max_step >= 0, "max_step", ">= 0")
         need(self.guard in GUARDS, "guard", f"one of {GUARDS}")
         need(0 <= self.guard_margin < 1, "guard_margin", "in [0, 1)")
@@ -114,7 +123,8 @@ def seed_streams(root_seed: int, seed_index: int) -> dict:
     }
 
 
-def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig, scale: float = 1.0):
+def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig, scale: float = 1.0,
+                 fisher_quadratic: float = float("nan")):
     """theta + step with the cap and the stability guard applied.
 
     Returns
@@ -124,10 +134,18 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
     guard_event : int
         0 no guard action, 1 the step was shrunk, 2 the step was rejected.
     """
-    step = cfg.learning_rate * scale * np.asarray(gradient, float)
+    gradient = np.asarray(gradient, float)
+    if cfg.step_size == "kl":
+        if not (np.isfinite(fisher_quadratic) and fisher_quadratic > 0):
+            step = np.zeros_like(gradient)  # no information in F along w: no step
+        else:
+            step = np.sqrt(2.0 * cfg.learning_rate / fisher_quadratic) * gradient
+    else:
+        step = cfg.learning_rate * gradient
     norm = float(np.linalg.norm(step))
     if cfg.max_step > 0 and norm > cfg.max_step:
         step *= cfg.max_step / norm
+    step = step * scale  # line-search candidates scale the capped step
     event = 0
     if cfg.guard != "off":
         limit = 1.0 - cfg.guard_margin
@@ -147,9 +165,9 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
 def _estimate(cfg: LearnerConfig, dlogpi, rewards):
     if cfg.estimator == "reinforce":
         res = reinforce(dlogpi, rewards)
-        return res.gradient, 0.0, float("nan"), -1
+        return res.gradient, 0.0, float("nan"), -1, float("nan")
     res = enac(dlogpi, rewards, baseline=cfg.baseline, alpha=cfg.alpha, regulariser=cfg.regulariser)
-    return res.gradient, res.lam, res.cond, res.rank
+    return res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic
 
 
 def _tile(a, reps):
@@ -245,7 +263,7 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         theta_rows = np.repeat(thetas, per_seed, axis=0)
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
-        grads = []
+        grads, quads = [], []
         for i in range(S):
             trials = slice(i * per_seed, i * per_seed + T)
             ev = i * per_seed + T
@@ -259,30 +277,31 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
                 continue
             dlogpi = controller.scores(thetas[i], ep.e[trials], ep.noise[trials], ep.applied[trials],
                                        ep.alive[trials])
-            g, lam, cond, rank = _estimate(cfg, dlogpi, ep.rewards[trials])
+            g, lam, cond, rank, quad = _estimate(cfg, dlogpi, ep.rewards[trials])
             grads.append(g)
+            quads.append(quad)
             hist["lam"][i, k], hist["cond"][i, k], hist["rank"][i, k] = lam, cond, rank
             hist["grad_norm"][i, k] = float(np.linalg.norm(g))
         if k == U:
             break
         scales = np.ones(S)
         if cfg.step_rule == "line_search":
-            scales = _line_search(plant, controller, search_batch, thetas, grads, start, cfg, streams)
+            scales = _line_search(plant, controller, search_batch, thetas, grads, quads, start, cfg, streams)
         for i in range(S):
-            new, norm, event = propose_step(controller, thetas[i], grads[i], cfg, scales[i])
+            new, norm, event = propose_step(controller, thetas[i], grads[i], cfg, scales[i], quads[i])
             hist["step_norm"][i, k], hist["guard"][i, k], hist["step_scale"][i, k] = norm, event, scales[i]
             thetas[i] = new
     hist["seed_index"] = np.asarray(seed_indices)
     return hist
 
 
-def _line_search(plant, controller, batch, thetas, grads, start, cfg, streams):
+def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, streams):
     """The paper's "three gradients" step-size rule: best mean return among scaled steps."""
     S, C, L, H = len(streams), len(cfg.line_search_scales), cfg.line_search_trials, cfg.horizon
     rows, noise, sensor_parts = [], np.zeros((S * C * L, H, controller.n_noise)), []
     for i, st in enumerate(streams):
         for j, c in enumerate(cfg.line_search_scales):
-            cand, _, _ = propose_step(controller, thetas[i], grads[i], cfg, c)
+            cand, _, _ = propose_step(controller, thetas[i], grads[i], cfg, c, quads[i])
             rows.append(_tile(cand, L))
         block = slice(i * C * L, (i + 1) * C * L)
         noise[block] = controller.sigma * st["search"].standard_normal((C * L, H, controller.n_noise))

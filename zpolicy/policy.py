@@ -101,7 +101,9 @@ def ba_to_theta(b, a) -> np.ndarray:
 
 def spectral_radius(a) -> np.ndarray:
     """Largest pole magnitude of each denominator ``a`` (shape (..., m)); 0 for m == 1."""
-    a = np.atleast_2d(np.asarray(a, dtype=float))
+    a = np.asarray(a, dtype=float)
+    if a.ndim < 1:
+        raise ValueError("a must have shape (..., m), got a scalar")
     lead = a.shape[:-1]
     flat = a.reshape(-1, a.shape[-1])
     m = flat.shape[-1]

@@ -1,11 +1,25 @@
-# Ball interception by an omnidirectional robot (paper V-B, Fig. 4-5). Filled in by the robot issue.
+# Ball interception by an omnidirectional robot (paper V-B, Fig. 4-5): one degree-4
+# z-policy maps the noisy estimated ball distance to the desired speed towards the ball.
 defaults:
   - /plant@plant: ball_interception
   - /policy@policy: robot
   - /learner@learner: robot
-demo: {}
+
+demo:                     # the scripted teleoperator (zpolicy.plants.ball_interception.teleoperator_demo)
+  cruise_speed: 0.45      # m/s the operator wants far from the ball
+  creep_speed: 0.1        # m/s wanted at contact
+  brake_gain: 0.45        # 1/s, wanted speed = creep + brake_gain * distance (up to cruise)
+  hand_rate: 0.4          # m/s^2, fastest stick movement
+  reaction_delay: 0.3     # s
+  jitter_std: 0.03        # m/s, hand tremor (AR(1))
+  jitter_time: 0.2        # s, tremor correlation time
+  max_time: 15.0          # s, the demonstration stops here if the ball was not captured
 imitate:
   ridge: 0.0
 train:
-  runs: 10
-  variants: {}
+  runs: 10                # seeds (the paper had one run)
+  start: [2.0]            # ball distance at the start, m (bumper to ball surface)
+  variants:
+    enac: {}
+evaluate:
+  trials: 20              # noise-seeded evaluation episodes per run, before and after learning

@@ -8,6 +8,7 @@ alpha: 0.01               # eq. 65
 regulariser: paper        # lam = alpha / (det F + 1)
 step_rule: fixed
 learning_rate: 0.005
+step_size: fixed
 max_step: 0.0
 guard: "off"
 guard_margin: 0.0

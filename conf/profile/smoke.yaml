@@ -13,3 +13,10 @@ cartpole:
     positions: {low: -1.0, high: 1.0, count: 3}
     angles: {low: -0.1, high: 0.1, count: 2}
     horizon: 250
+robot:
+  learner:
+    updates: 2
+  train:
+    runs: 2
+  evaluate:
+    trials: 3
