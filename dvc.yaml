@@ -166,6 +166,33 @@ stages:
       - reports/metrics/robot.json:
           cache: false
 
+  report:
+    cmd: python -m pipeline.report ${app}
+    deps:
+      - reports/metrics/cartpole.json
+      - reports/metrics/robot.json
+      - reports/figures/fig3.png
+      - reports/figures/fig4.png
+      - reports/figures/fig5.png
+      - data/cartpole/demo.json
+      - data/cartpole/initial.json
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - data/cartpole/generalise.json
+      - data/robot/demo.json
+      - data/robot/initial.json
+      - data/robot/train/enac
+      - data/robot/evaluate.json
+      - pipeline/report.py
+    params:
+      - seed
+      - workers
+      - cartpole
+      - robot
+    outs:
+      - reports/REPORT.md:
+          cache: false
+
 plots:
   - reports/plots/fig5.csv:
       x: update

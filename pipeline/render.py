@@ -31,7 +31,7 @@ def _history(name: str, variant: str) -> dict:
         return {k: h[k] for k in h.files}
 
 
-def learner_metrics(h: dict, gen: dict | None) -> dict:
+def learner_metrics(h: dict, gen: dict | None, horizon: int) -> dict:
     ev, tr = h["eval_reward"], h["trial_reward"]
     out = {
         "reward_initial_mean": float(ev[:, 0].mean()),
@@ -44,6 +44,10 @@ def learner_metrics(h: dict, gen: dict | None) -> dict:
         "trial_reward_final_mean": float(tr[:, -1].mean()),
         "reward_min": float(ev[:, 1:].min()) if ev.shape[1] > 1 else float(ev[:, 0].min()),
         "largest_one_update_drop": float(np.max(ev[:, :-1] - ev[:, 1:])) if ev.shape[1] > 1 else 0.0,
+        "mean_curve_min": float(ev.mean(axis=0).min()),
+        "mean_curve_argmin": int(ev.mean(axis=0).argmin()),
+        # a run collapsed when some update left it failing at once: -1 on every step
+        "runs_collapsed": int(np.sum(ev[:, 1:].min(axis=1) <= -horizon)) if ev.shape[1] > 1 else 0,
         "runs_ending_below_initial": int(np.sum(ev[:, -1] < ev[:, 0])),
         "runs_failing_at_end": int(np.sum(h["eval_failed"][:, -1])),
         "mean_step_norm": float(h["step_norm"].mean()) if h["step_norm"].size else 0.0,
@@ -106,8 +110,8 @@ def render_cartpole(exp: dict) -> None:
         "demo_reward": demo["return"],
         "imitation_reward": initial["imitated_return"],
         "lqr_anchor_reward": anchor["return"],
-        "regularised": learner_metrics(hist[REG], gen["variants"].get(REG)),
-        "unregularised": learner_metrics(hist[UNREG], gen["variants"].get(UNREG)),
+        "regularised": learner_metrics(hist[REG], gen["variants"].get(REG), int(learner["horizon"])),
+        "unregularised": learner_metrics(hist[UNREG], gen["variants"].get(UNREG), int(learner["horizon"])),
         "train_wall_time_s": {v: summaries[v]["wall_time_s"] for v in (REG, UNREG)},
     }
     app.write_json(app.ROOT / "reports" / "metrics" / "cartpole.json", metrics)
