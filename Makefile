@@ -34,6 +34,14 @@ repro: setup  ## regenerate every figure and metric (the full pipeline)
 params: setup  ## recompose params.yaml from conf/
 	$(BIN)/python -m pipeline.compose
 
+smoke: setup  ## rerun the smoke pipeline in a temporary copy and rewrite reports/smoke/ (commit it)
+	$(BIN)/python ci/smoke.py update
+
+BASE ?= HEAD
+HEAD ?=
+diff: setup  ## params, metrics and figures of BASE=<rev> against HEAD=<rev> (default: the working tree)
+	$(BIN)/python ci/diff.py --base '$(BASE)' $(if $(strip $(HEAD)),--head '$(HEAD)')
+
 bench: setup  ## closed-loop vs raw MuJoCo throughput
 	$(BIN)/python -m pipeline.bench
 

@@ -13,7 +13,7 @@ is, 1 when any metric
 * moved by more than ``abs_tol + rel_tol * |old|`` (numbers) or changed at all (strings, booleans),
 * was added or removed (DVC writes ``null`` for the side where it is missing; a metric recorded as
   ``null`` -- how the pipeline writes NaN/inf -- looks the same and fails the same way),
-* became non-finite (NaN/inf/null where the baseline had a number),
+* is non-finite (NaN/inf/null) -- smoke metrics must be finite numbers,
 
 and 2 on unusable input. Every offending metric is listed.
 
@@ -61,16 +61,16 @@ def _finite(v) -> bool:
 def judge(old, new, abs_tol: float = ABS_TOL, rel_tol: float = REL_TOL) -> tuple[str, str]:
     """(status, reason) for one metric's old and new value (``None`` = missing or null)."""
     if old is None and new is None:
-        return FAIL, "missing (null) on both sides"
+        return FAIL, "null (non-finite) in the baseline and in the run"
     if old is None:
         return FAIL, "added (or was null in the baseline)"
     if new is None:
         return FAIL, "removed or became null (non-finite)"
     if _is_number(old) and _is_number(new):
         if not math.isfinite(new):
-            return (OK, "non-finite, as in the baseline") if _same_nonfinite(old, new) else (FAIL, "became non-finite")
+            return FAIL, "became non-finite" if math.isfinite(old) else "non-finite in the baseline and in the run"
         if not math.isfinite(old):
-            return FAIL, "was non-finite in the baseline, now finite"
+            return FAIL, "was non-finite in the baseline"
         delta = new - old
         allowed = abs_tol + rel_tol * abs(old)
         if abs(delta) > allowed:
@@ -79,12 +79,6 @@ def judge(old, new, abs_tol: float = ABS_TOL, rel_tol: float = REL_TOL) -> tuple
     if type(old) is not type(new) or old != new:
         return FAIL, f"changed from {old!r} to {new!r}"
     return OK, ""
-
-
-def _same_nonfinite(old, new) -> bool:
-    if math.isnan(old) and math.isnan(new):
-        return True
-    return math.isinf(old) and old == new
 
 
 def flatten(obj, prefix: str = "") -> dict:

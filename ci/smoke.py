@@ -1,0 +1,224 @@
+#!/usr/bin/env python3
+"""Run the smoke profile of the whole pipeline in a temporary copy of the repository.
+
+``python ci/smoke.py check [--out DIR]`` (what ``.ci/run`` does after the tests):
+  copy the working tree (``git ls-files --cached --others --exclude-standard``; in CI that is the
+  checked-out commit) to a temporary directory, commit there a *baseline* whose ``params.yaml``
+  and ``reports/metrics/*.json`` are the committed smoke results ``reports/smoke/params.yaml`` and
+  ``reports/smoke/metrics/*.json``, run ``python -m pipeline.compose profile=smoke`` and
+  ``dvc repro`` from nothing, then write ``dvc params diff`` and ``dvc metrics diff`` of the run
+  against that baseline to DIR (default ``reports/diff/ci``, git-ignored): ``smoke.md`` (the
+  markdown, also printed), ``params.json``, ``metrics.json``, ``verdict.md`` and ``repro.log``.
+  The exit status is ``ci/verdict.py``'s: nonzero when any smoke metric moved beyond the tolerance,
+  was added or removed, or is non-finite.
+
+``python ci/smoke.py update`` (``make smoke``):
+  the same smoke run, then copy its ``params.yaml`` and ``reports/metrics/*.json`` into
+  ``reports/smoke/`` of the checkout, to be committed with the change that moved them.
+
+The checkout itself is never used to run the pipeline: nothing under data/ or reports/ changes
+there except ``reports/smoke/`` on ``update`` and the report directory on ``check``.
+Set ``ZP_SMOKE_KEEP=1`` to keep the temporary copy (its path is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import io
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+SMOKE = Path("reports/smoke")          # committed smoke baseline, relative to the repository root
+METRICS = Path("reports/metrics")      # where the pipeline writes its metrics
+GENERATED = ("data", "reports/figures", "reports/plots", "reports/metrics")
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import verdict as verdict_mod  # noqa: E402  (ci/verdict.py, stdlib only)
+
+
+def _env(repo: Path) -> dict:
+    return dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}", PYTHONPATH=str(repo),
+                DVC_NO_ANALYTICS="1", HYDRA_FULL_ERROR="1", GIT_TERMINAL_PROMPT="0")
+
+
+def _git(repo: Path, *args: str, capture: bool = True) -> str:
+    res = subprocess.run(["git", "-c", "user.email=ci@localhost", "-c", "user.name=ci", *args], cwd=repo,
+                         check=True, capture_output=capture, text=True)
+    return res.stdout if capture else ""
+
+
+def copy_worktree(dest: Path) -> None:
+    """The tracked and untracked-but-not-ignored files of the checkout (as tests/test_pipeline.py does)."""
+    files = _git(ROOT, "ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
+    for rel in filter(None, files):
+        src = ROOT / rel
+        if src.is_file():
+            target = dest / rel
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(src, target)
+
+
+def prepare(repo: Path) -> list[str]:
+    """Commit the committed smoke results as the baseline of ``repo``; returns notes for the report."""
+    notes = []
+    for rel in GENERATED:
+        shutil.rmtree(repo / rel, ignore_errors=True)
+    (repo / "dvc.lock").unlink(missing_ok=True)
+    smoke = repo / SMOKE
+    if (smoke / "params.yaml").is_file():
+        shutil.copy2(smoke / "params.yaml", repo / "params.yaml")
+    else:
+        notes.append(f"no committed `{SMOKE}/params.yaml`: params are diffed against the default `params.yaml`")
+    committed = sorted((smoke / "metrics").glob("*.json")) if (smoke / "metrics").is_dir() else []
+    if committed:
+        (repo / METRICS).mkdir(parents=True)
+        for p in committed:
+            shutil.copy2(p, repo / METRICS / p.name)
+    else:
+        notes.append(f"no committed smoke metrics in `{SMOKE}/metrics/`: run `make smoke` and commit them")
+    _git(repo, "init", "-q")
+    _git(repo, "add", "-A")
+    _git(repo, "commit", "-q", "--no-verify", "-m", "committed smoke baseline")
+    return notes
+
+
+def run_smoke(repo: Path, log: Path) -> float:
+    """compose profile=smoke + dvc repro in ``repo``; returns wall seconds. Raises on failure."""
+    start = time.perf_counter()
+    with open(log, "w") as fh:
+        for cmd in ([sys.executable, "-m", "pipeline.compose", "profile=smoke"], [str(BIN / "dvc"), "repro"]):
+            fh.write(f"$ {' '.join(cmd)}\n")
+            fh.flush()
+            res = subprocess.run(cmd, cwd=repo, env=_env(repo), stdout=fh, stderr=subprocess.STDOUT, text=True)
+            if res.returncode != 0:
+                fh.flush()
+                tail = log.read_text()[-4000:]
+                raise RuntimeError(f"`{' '.join(cmd[-2:])}` failed with exit code {res.returncode} "
+                                   f"(log {log}):\n{tail}")
+    return time.perf_counter() - start
+
+
+def dvc(repo: Path, *args: str) -> str:
+    res = subprocess.run([str(BIN / "dvc"), *args], cwd=repo, env=_env(repo), capture_output=True, text=True)
+    if res.returncode != 0:
+        raise RuntimeError(f"`dvc {' '.join(args)}` failed ({res.returncode}):\n{res.stderr}")
+    return res.stdout
+
+
+@contextlib.contextmanager
+def smoke_run(keep: bool):
+    """A prepared, reproduced temporary copy: yields (repo, notes, seconds, log), then removes it."""
+    tmp = Path(tempfile.mkdtemp(prefix="zpolicy-smoke-"))
+    repo = tmp / "repo"
+    repo.mkdir()
+    log = tmp / "repro.log"
+    try:
+        copy_worktree(repo)
+        notes = prepare(repo)
+        print(f"smoke: running `python -m pipeline.compose profile=smoke && dvc repro` in {repo}", flush=True)
+        seconds = run_smoke(repo, log)
+        print(f"smoke: pipeline reproduced in {seconds:.0f} s", flush=True)
+        yield repo, notes, seconds, log
+    finally:
+        if keep:
+            print(f"smoke: kept {tmp}")
+        else:
+            shutil.rmtree(tmp, ignore_errors=True)
+
+
+def _nonempty(diff_json: str) -> bool:
+    """Whether a ``dvc ... diff --json`` output lists anything (its --md is a bare header otherwise)."""
+    try:
+        return any(json.loads(diff_json or "{}").values())
+    except ValueError:
+        return bool(diff_json.strip())
+
+
+def self_ignoring(out: Path) -> None:
+    """Create ``out``; inside the checkout it gets a ``.gitignore`` of ``*`` (generated, never committed)."""
+    out.mkdir(parents=True, exist_ok=True)
+    if out.resolve().is_relative_to(ROOT.resolve()) and not (out / ".gitignore").exists():
+        (out / ".gitignore").write_text("# generated by ci/ (smoke.py, diff.py); never committed\n*\n")
+
+
+def check(out: Path, keep: bool) -> int:
+    self_ignoring(out)
+    for stale in ("smoke.md", "verdict.md", "params.json", "metrics.json", "repro.log"):
+        (out / stale).unlink(missing_ok=True)
+    try:
+        with smoke_run(keep) as (repo, notes, seconds, log):
+            shutil.copy2(log, out / "repro.log")
+            params_md = dvc(repo, "params", "diff", "--md")
+            params_json = dvc(repo, "params", "diff", "--json")
+            metrics_md = dvc(repo, "metrics", "diff", "--md")
+            metrics_json = dvc(repo, "metrics", "diff", "--all", "--json")
+            (out / "params.json").write_text(params_json)
+            (out / "metrics.json").write_text(metrics_json)
+            argv = [str(out / "metrics.json"), "--baseline-dir", str(repo / SMOKE / "metrics"),
+                    "--new-dir", str(repo / METRICS), "--output", str(out / "verdict.md")]
+            with contextlib.redirect_stdout(io.StringIO()):  # its report goes into smoke.md, printed below
+                status = verdict_mod.main(argv)
+    except RuntimeError as exc:
+        print(f"smoke: {exc}", file=sys.stderr)
+        (out / "smoke.md").write_text(f"## Smoke run\n\n**The smoke pipeline failed.**\n\n```\n{exc}\n```\n")
+        return 1
+    rev = _git(ROOT, "rev-parse", "--short", "HEAD").strip() if (ROOT / ".git").exists() else "?"
+    md = [f"## Smoke results of `{rev}` against the committed smoke baseline (`{SMOKE}/`)", "",
+          f"`profile=smoke`, both experiments, from nothing in {seconds:.0f} s.", ""]
+    md += [f"> note: {n}" for n in notes] + ([""] if notes else [])
+    md += [(out / "verdict.md").read_text().rstrip(), "",
+           "### Params (`dvc params diff`)", "",
+           params_md.strip() if _nonempty(params_json) else "No smoke parameter changed.", "",
+           "### Metrics (`dvc metrics diff --md`)", "", metrics_md.strip() or "No smoke metric changed.", ""]
+    if status != 0:
+        md += ["", "_If these changes are intended, run `make smoke` and commit `reports/smoke/` in the same "
+               "commit._", ""]
+    text = "\n".join(md)
+    (out / "smoke.md").write_text(text)
+    print("\n" + text)
+    return status
+
+
+def update(keep: bool) -> int:
+    try:
+        with smoke_run(keep) as (repo, _notes, _seconds, _log):
+            dest = ROOT / SMOKE
+            (dest / "metrics").mkdir(parents=True, exist_ok=True)
+            for old in (dest / "metrics").glob("*.json"):
+                old.unlink()
+            shutil.copy2(repo / "params.yaml", dest / "params.yaml")
+            written = []
+            for p in sorted((repo / METRICS).glob("*.json")):
+                shutil.copy2(p, dest / "metrics" / p.name)
+                written.append(p.name)
+    except RuntimeError as exc:
+        print(f"smoke: {exc}", file=sys.stderr)
+        return 1
+    print(f"smoke: wrote {SMOKE}/params.yaml and {SMOKE}/metrics/{{{','.join(written)}}}; "
+          "review `git diff reports/smoke` and commit it with the change that moved them")
+    return 0
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("check", help="smoke run + diff + verdict against reports/smoke/ (CI)")
+    c.add_argument("--out", type=Path, default=ROOT / "reports" / "diff" / "ci", help="report directory")
+    sub.add_parser("update", help="smoke run, then rewrite reports/smoke/ from it (make smoke)")
+    args = parser.parse_args(argv)
+    keep = os.environ.get("ZP_SMOKE_KEEP", "") not in ("", "0")
+    if args.command == "check":
+        return check(args.out, keep)
+    return update(keep)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,165 @@
+cartpole:
+  plant:
+    kind: cartpole
+    mass_cart: 1.0
+    mass_pole: 0.1
+    half_length: 0.5
+    gravity: 9.8
+    force_max: 10.0
+    control_period: 0.02
+    substeps: 1
+    cart_damping: 0.0
+    pole_damping: 0.0
+    x_limit: 2.4
+    angle_limit: 0.7
+    target_x: 0.1
+    target_angle: 0.1
+    sensor_noise_x: 0.0
+    sensor_noise_angle: 0.0
+  policy:
+    degrees:
+    - 10
+    - 10
+    sigma: 2.0
+    mode: output
+  learner:
+    trials_per_update: 29
+    updates: 3
+    horizon: 250
+    estimator: enac
+    baseline: constant
+    alpha: 0.01
+    regulariser: paper
+    step_rule: fixed
+    learning_rate: 0.005
+    step_size: fixed
+    max_step: 0.0
+    guard: 'off'
+    guard_margin: 0.0
+    guard_halvings: 4
+    line_search_scales:
+    - 0.5
+    - 1.0
+    - 2.0
+    line_search_trials: 4
+  demo:
+    start:
+    - 0.5
+    - 0.05
+    horizon: 500
+    gains:
+      x: 1.0
+      x_dot: 2.0
+      angle: 30.0
+      angle_dot: 5.0
+  imitate:
+    ridge: 0.0
+  train:
+    runs: 2
+    start:
+    - 0.5
+    - 0.05
+    variants:
+      reg:
+        alpha: 0.01
+      unreg:
+        alpha: 0.0
+  anchor:
+    q:
+    - 1000.0
+    - 1000.0
+    - 1.0
+    - 1.0
+    r: 0.1
+  generalise:
+    positions:
+      low: -1.0
+      high: 1.0
+      count: 3
+    angles:
+      low: -0.1
+      high: 0.1
+      count: 2
+    horizon: 250
+robot:
+  plant:
+    kind: ball_interception
+    robot_mass: 30.0
+    max_speed: 3.0
+    max_force: 90.0
+    speed_gain: 300.0
+    max_yaw_rate: 6.0
+    max_yaw_torque: 20.0
+    yaw_speed_gain: 10.0
+    yaw_gain: 4.0
+    ball_mass: 0.43
+    ball_radius: 0.11
+    ball_friction: 0.8
+    ball_torsional_friction: 0.005
+    ball_rolling_friction: 0.006
+    bumper_friction: 0.5
+    bumper_dampratio: 0.2
+    bumper_timeconst: 0.03
+    control_period: 0.03333333333333333
+    substeps: 10
+    sensor_noise_std: 0.03
+    outlier_probability: 0.03
+    outlier_magnitude: 0.5
+    capture_gap: 0.03
+    capture_speed: 0.2
+    capture_steps: 3
+    final_reward_scale: 10.0
+    lose_distance: 4.0
+    max_ball_travel: 1.0
+    divergence_speed: 50.0
+    start_distance: 2.0
+  policy:
+    degrees:
+    - 4
+    sigma: 0.02
+    mode: state
+  learner:
+    trials_per_update: 14
+    updates: 2
+    horizon: 300
+    estimator: enac
+    baseline: constant
+    alpha: 0.01
+    regulariser: paper
+    step_rule: line_search
+    learning_rate: 0.2
+    step_size: kl
+    max_step: 0.0
+    guard: shrink
+    guard_margin: 0.0
+    guard_halvings: 4
+    line_search_scales:
+    - 0.5
+    - 1.0
+    - 2.0
+    line_search_trials: 4
+  demo:
+    cruise_speed: 0.45
+    creep_speed: 0.1
+    brake_gain: 0.45
+    hand_rate: 0.4
+    reaction_delay: 0.3
+    jitter_std: 0.03
+    jitter_time: 0.2
+    max_time: 15.0
+  imitate:
+    ridge: 0.0
+  train:
+    runs: 2
+    start:
+    - 2.0
+    variants:
+      enac: {}
+  evaluate:
+    trials: 3
+profile: smoke
+seed: 0
+workers: 2
+progress: true
+exp: cartpole
+variant: null
