@@ -21,3 +21,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  callbacks:
+    # a multirun refuses to start in a directory that already holds a sweep
+    fresh_sweep_dir:
+      _target_: pipeline.aggregate.FreshSweepDir
