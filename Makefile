@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test repro smoke bench params diff clean
+.PHONY: all setup test repro smoke bench params diff clean sweep
 
 all: test
 
@@ -47,3 +47,9 @@ bench: setup  ## closed-loop vs raw MuJoCo throughput
 
 clean:
 	rm -rf $(VENV) $(VENV)-tools outputs multirun
+
+sweep: setup  ## rerun the regulariser sweep (about 8 min) and rewrite reports/sweeps/regulariser/
+	rm -rf multirun/sweeps/regulariser
+	$(BIN)/python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false \
+		train.runs=5 learner.updates=100
+	$(BIN)/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser --force

@@ -183,6 +183,8 @@ stages:
       - data/robot/initial.json
       - data/robot/train/enac
       - data/robot/evaluate.json
+      - reports/sweeps/regulariser/table.csv
+      - reports/sweeps/regulariser/table.md
       - pipeline/report.py
     params:
       - seed

@@ -43,6 +43,47 @@ def _read(*parts):
     return app.read_json(app.input_path(*parts, hint="run `dvc repro` first"))
 
 
+def sweep_conclusion(frame) -> list:
+    """One line per regulariser: where it kept every run from collapsing, and its best setting."""
+    lines = []
+    ok = frame[frame["status"] == "ok"]
+    for kind, group in ok.groupby("learner.regulariser", sort=False):
+        group = group.sort_values("learner.alpha")
+        stable = group[group["collapsed"] == 0]
+        best = group.loc[group["final_mean"].idxmax()]
+        alphas = ", ".join(f"{a:g}" for a in stable["learner.alpha"])
+        where = f"no run collapsed at alpha in {{{alphas}}}" if alphas else "runs collapsed at every alpha"
+        lines.append(f"- `{kind}`: {where}; best final reward "
+                     f"{best['final_mean']:.1f} +- {best['final_std']:.1f} at alpha = {best['learner.alpha']:g} "
+                     f"({int(best['collapsed'])} of {int(best['runs'])} runs collapsed).")
+    unreg = ok[ok["learner.alpha"] == 0]
+    if len(unreg):
+        row = unreg.iloc[0]
+        lines.append(f"- Unregularised (alpha = 0): {row['final_mean']:.1f} +- {row['final_std']:.1f}, "
+                     f"{int(row['collapsed'])} of {int(row['runs'])} runs collapsed.")
+    missing = frame[frame["status"] != "ok"]
+    if len(missing):
+        lines.append(f"- {len(missing)} job(s) did not finish: {', '.join(map(str, missing['job']))}.")
+    return lines
+
+
+def sweep_section(sweep: Path) -> list:
+    table, csv = sweep / "table.md", sweep / "table.csv"
+    if not (table.exists() and csv.exists()):
+        return ["Not run yet: see README, \"Parameter sweeps\" (`make sweep`).", ""]
+    import pandas as pd
+
+    text = table.read_text()
+    summary = text.split("\n## Jobs")[0].strip()
+    summary = summary.replace("# Sweep `regulariser`", "").strip()
+    out = [summary, "", "Conclusion, computed from `reports/sweeps/regulariser/table.csv`:", ""]
+    out += sweep_conclusion(pd.read_csv(csv)) + [""]
+    for png in sorted(sweep.glob("*.png")):
+        out += [f"![{png.stem}](sweeps/regulariser/{png.name})", ""]
+    out += ["The per-job table: [reports/sweeps/regulariser/table.md](sweeps/regulariser/table.md).", ""]
+    return out
+
+
 def build(params: dict) -> str:
     cp = _read("reports", "metrics", "cartpole.json")
     rb = _read("reports", "metrics", "robot.json")
@@ -94,18 +135,7 @@ def build(params: dict) -> str:
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
-    sweep = app.ROOT / "reports" / "sweeps" / "regulariser"
-    out += ["## Regulariser sweep", ""]
-    table = sweep / "table.md"
-    if table.exists():
-        out += [table.read_text().strip(), ""]
-        for name in ("conclusion.md",):
-            if (sweep / name).exists():
-                out += [(sweep / name).read_text().strip(), ""]
-        for png in sorted(sweep.glob("*.png")):
-            out += [f"![{png.stem}](sweeps/regulariser/{png.name})", ""]
-    else:
-        out += ["Not run yet: see README, \"Sweeps\".", ""]
+    out += ["## Regulariser sweep", ""] + sweep_section(app.ROOT / "reports" / "sweeps" / "regulariser")
     out += ["## Wall time of each stage", "", "| stage | seconds |", "|---|---|"]
     for label, parts in (("demonstrate@cartpole", ("data", "cartpole", "demo.json")),
                          ("imitate@cartpole", ("data", "cartpole", "initial.json")),
