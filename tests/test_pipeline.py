@@ -136,5 +136,16 @@ def test_smoke_pipeline_reproduces_from_nothing(tmp_path):
             assert m[key] is not None and np.isfinite(m[key]), (learner, key)
         assert m["generalisation_starts"] == 2 * 6
         assert 0 <= m["generalisation_successes"] <= m["generalisation_starts"]
+    for rel in ("reports/figures/fig4.png", "reports/figures/fig5.png", "reports/plots/fig4.csv",
+                "reports/plots/fig5.csv", "reports/metrics/robot.json", "reports/REPORT.md",
+                "data/robot/demo.npz", "data/robot/initial.json", "data/robot/evaluate.json"):
+        assert (repo / rel).is_file(), rel
+    robot = json.loads((repo / "reports/metrics/robot.json").read_text())
+    assert robot["seeds"] == 2 and robot["updates"] == 2 and robot["trials_per_update"] == 14
+    for key in ("reward_initial_mean", "reward_final_mean", "intercept_time_initial_s", "intercept_time_final_s",
+                "capture_rate_initial", "capture_rate_final"):
+        assert robot[key] is not None and np.isfinite(robot[key]), key
+    report = (repo / "reports/REPORT.md").read_text()
+    assert "n/a" not in report.split("## Figures")[0]  # every row of the paper-vs-ours table is filled
     status = run([str(BIN / "dvc"), "status"], cwd=repo)
     assert "up to date" in status.stdout, status.stdout
