@@ -1,8 +1,10 @@
 # The pipeline: `dvc repro` regenerates every figure and metric from nothing.
-# Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params);
-# its params: list names exactly the keys it reads.
+# Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params), with
+# Hydra's own run directory and logs switched off; its params: list names exactly the keys it reads.
 vars:
-  - app: --config-dir . --config-name params
+  - app: >-
+      --config-dir . --config-name params hydra.run.dir=. hydra.output_subdir=null
+      hydra/job_logging=disabled hydra/hydra_logging=disabled
 
 stages:
   demonstrate:
@@ -11,6 +13,7 @@ stages:
       cmd: python -m pipeline.demonstrate ${app} exp=${item}
       deps:
         - pipeline/demonstrate.py
+        - pipeline/robot.py
         - pipeline/app.py
         - pipeline/config.py
         - zpolicy
@@ -29,6 +32,7 @@ stages:
       deps:
         - data/${item}/demo.npz
         - pipeline/imitate.py
+        - pipeline/robot.py
         - pipeline/app.py
         - pipeline/config.py
         - zpolicy
@@ -128,6 +132,7 @@ stages:
       - data/cartpole/demo.json
       - pipeline/render.py
       - pipeline/app.py
+      - pipeline/config.py
     params:
       - cartpole.learner
     outs:
@@ -151,6 +156,7 @@ stages:
       - pipeline/render.py
       - pipeline/robot.py
       - pipeline/app.py
+      - pipeline/config.py
     params:
       - robot.learner
     outs:
@@ -185,7 +191,10 @@ stages:
       - data/robot/evaluate.json
       - reports/sweeps/regulariser/table.csv
       - reports/sweeps/regulariser/table.md
+      - reports/sweeps/regulariser/figure.png
       - pipeline/report.py
+      - pipeline/app.py
+      - pipeline/config.py
     params:
       - seed
       - workers

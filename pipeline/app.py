@@ -70,6 +70,13 @@ def fresh_file(path: Path) -> Path:
     return path
 
 
+def check_fresh(*paths: Path) -> None:
+    """Refuse at the start of a stage, before any work, if an output already exists."""
+    for path in paths:
+        if Path(path).exists():
+            fresh_file(path)
+
+
 def input_path(*parts: str, hint: str) -> Path:
     path = ROOT.joinpath(*parts)
     if not path.exists():

@@ -5,7 +5,9 @@ run and process (one MuJoCo thread, the batch size of one training worker):
 
 * closed-loop simulated steps per second of the training loop (rollouts with the
   z-policy state machines, masking, recording, scores, eNAC and the update), counting
-  only steps of episodes still running;
+  every simulation of the batch at every step to the horizon (a finished episode stays
+  in the batch, masked; a round stops early only when every episode has ended, so with
+  failures this rate is an upper bound);
 * raw ``Batch.step`` steps per second of the same model, zero control, same batch size;
 * their ratio (target >= 0.5).
 """

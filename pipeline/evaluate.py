@@ -19,6 +19,7 @@ from pipeline.robot import evaluate_policies
 def main(cfg) -> None:
     """Evaluate the trained robot policies."""
     exp = experiment(cfg, "robot")
+    app.check_fresh(app.output_dir("data", "robot") / "evaluate.json")
     trials = int(exp["evaluate"]["trials"])
     if trials < 1:
         raise ValueError(f"robot.evaluate.trials must be >= 1, got {trials}")

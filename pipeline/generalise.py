@@ -54,6 +54,7 @@ def main(cfg) -> None:
     """Generalisation test of the trained cart-pole learners."""
     exp = experiment(cfg, "cartpole")
     variants = sorted(exp["train"]["variants"])
+    app.check_fresh(app.output_dir("data", "cartpole") / "generalise.json")
     result = {"rule": "no failure within the horizon and |x| <= target_x, |angle| <= target_angle at its end",
               "horizon": int(exp["generalise"]["horizon"]), "variants": {}}
     with app.Timer() as timer:

@@ -57,14 +57,18 @@ def imitate(exp: dict, demo: dict) -> dict:
     return {"theta": theta, "policies": parts, "degrees": list(ctrl.degrees)}
 
 
-def closed_loop_return(exp: dict, theta, start) -> tuple[float, bool]:
+IMITATION_CHECK_STREAM = 0x1417  # spawn key of the closed-loop check's sensor noise under the root seed
+
+
+def closed_loop_return(exp: dict, theta, start, seed: int) -> tuple[float, bool]:
     from zpolicy.learn import evaluate
 
     plant = make_plant(exp["plant"])
     ctrl = make_controller(exp["policy"])
     horizon = int(exp["learner"]["horizon"])
     start = np.asarray(start, float)[None]
-    sensor = plant.sample_sensor_noise(np.random.default_rng(0), 1, horizon)
+    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(IMITATION_CHECK_STREAM,)))
+    sensor = plant.sample_sensor_noise(rng, 1, horizon)
     ep = evaluate(plant, ctrl, np.asarray(theta)[None], start, horizon, sensor_noise=sensor)
     return float(ep.returns[0]), bool(ep.failed[0])
 
@@ -87,13 +91,15 @@ def main(cfg) -> None:
     """Imitate the recorded demonstration of the selected experiment."""
     exp = experiment(cfg)
     name = cfg.exp
+    out = app.output_dir("data", name)
+    app.check_fresh(out / "initial.json")
     with app.Timer() as timer:
         if app.dvc_mode():
             demo = load_demo(app.input_path("data", name, "demo.npz", hint="run `dvc repro demonstrate`"))
             result = imitate(exp, demo)
         else:
             result = initial_for(exp, name, int(cfg.seed))
-        ret, failed = closed_loop_return(exp, result["theta"], exp["train"]["start"])
+        ret, failed = closed_loop_return(exp, result["theta"], exp["train"]["start"], int(cfg.seed))
     result["imitated_return"] = ret
     result["imitated_failed"] = failed
     result["wall_time_s"] = timer.seconds
@@ -102,7 +108,6 @@ def main(cfg) -> None:
             f"the imitated controller fails from the training start {exp['train']['start']} "
             f"(return {ret}); change the demonstration or the policy degrees"
         )
-    out = app.output_dir("data", name)
     app.write_json(out / "initial.json", result)
     for i, p in enumerate(result["policies"]):
         print(f"R{i + 1}: degree {p['degree']}, rank {p['rank']}/{p['n_params']}, rms free-run "

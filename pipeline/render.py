@@ -13,7 +13,7 @@ from pipeline import app
 from pipeline.config import experiment
 
 REG, UNREG = "reg", "unreg"
-LABELS = {REG: "regularised (alpha = 0.01)", UNREG: "unregularised (alpha = 0)"}
+NAMES = {REG: "regularised", UNREG: "unregularised"}
 
 
 def _plt():
@@ -31,7 +31,7 @@ def _history(name: str, variant: str) -> dict:
         return {k: h[k] for k in h.files}
 
 
-def learner_metrics(h: dict, gen: dict | None, horizon: int) -> dict:
+def learner_metrics(h: dict, gen: dict | None, horizon: int, starts=None) -> dict:
     ev, tr = h["eval_reward"], h["trial_reward"]
     out = {
         "reward_initial_mean": float(ev[:, 0].mean()),
@@ -44,6 +44,9 @@ def learner_metrics(h: dict, gen: dict | None, horizon: int) -> dict:
         "trial_reward_final_mean": float(tr[:, -1].mean()),
         "reward_min": float(ev[:, 1:].min()) if ev.shape[1] > 1 else float(ev[:, 0].min()),
         "largest_one_update_drop": float(np.max(ev[:, :-1] - ev[:, 1:])) if ev.shape[1] > 1 else 0.0,
+        # the reward reached right after that largest single-update drop (the paper's "-370")
+        "reward_after_largest_drop": (float(ev[:, 1:].ravel()[np.argmax((ev[:, :-1] - ev[:, 1:]).ravel())])
+                                      if ev.shape[1] > 1 else float(ev[0, 0])),
         "mean_curve_min": float(ev.mean(axis=0).min()),
         "mean_curve_argmin": int(ev.mean(axis=0).argmin()),
         # a run collapsed when some update left it failing at once: -1 on every step
@@ -60,10 +63,15 @@ def learner_metrics(h: dict, gen: dict | None, horizon: int) -> dict:
         out["generalisation_successes"] = int(gen["successes"])
         out["generalisation_starts"] = int(gen["attempts"])
         out["generalisation_per_run"] = list(gen["successes_per_run"])
+        out["generalisation_runs_all_starts"] = int(sum(s == len(starts) for s in gen["successes_per_run"]))
+        fails = (~np.asarray(gen["success"], bool)).sum(axis=0)
+        # which starts failed, and in how many runs: [x, angle, runs]
+        out["generalisation_failed_starts"] = [[float(x), float(a), int(c)] for (x, a), c in zip(starts, fails) if c]
     return out
 
 
 def render_cartpole(exp: dict) -> None:
+    timer = app.Timer().__enter__()
     plt = _plt()
     hist = {v: _history("cartpole", v) for v in (REG, UNREG)}
     gen = app.read_json(app.input_path("data", "cartpole", "generalise.json", hint="run `dvc repro generalise`"))
@@ -72,6 +80,8 @@ def render_cartpole(exp: dict) -> None:
     demo = app.read_json(app.input_path("data", "cartpole", "demo.json", hint="run `dvc repro demonstrate@cartpole`"))
     summaries = {v: app.read_json(app.input_path("data", "cartpole", "train", v, "summary.json", hint="train first"))
                  for v in (REG, UNREG)}
+    alphas = {v: summaries[v]["learner"]["alpha"] for v in (REG, UNREG)}
+    labels = {v: f"{NAMES[v]} (alpha = {alphas[v]:g})" for v in (REG, UNREG)}
     updates = np.arange(hist[REG]["eval_reward"].shape[1])
     table = {"update": updates}
     for v, h in hist.items():
@@ -87,7 +97,7 @@ def render_cartpole(exp: dict) -> None:
     colours = {REG: "tab:blue", UNREG: "tab:red"}
     for v in (REG, UNREG):
         m, s = frame[f"{v}_mean"], frame[f"{v}_std"]
-        ax.plot(updates, m, color=colours[v], label=f"{LABELS[v]}: mean of {hist[v]['eval_reward'].shape[0]} runs")
+        ax.plot(updates, m, color=colours[v], label=f"{labels[v]}: mean of {hist[v]['eval_reward'].shape[0]} runs")
         ax.fill_between(updates, m - s, m + s, color=colours[v], alpha=0.18, linewidth=0)
         ax.plot(updates, frame[f"{v}_min"], color=colours[v], linestyle=":", linewidth=0.8, label=f"{v}: worst run")
     ax.axhline(anchor["return"], color="k", linestyle="--", linewidth=1, label="full-state LQR (anchor)")
@@ -110,10 +120,13 @@ def render_cartpole(exp: dict) -> None:
         "demo_reward": demo["return"],
         "imitation_reward": initial["imitated_return"],
         "lqr_anchor_reward": anchor["return"],
-        "regularised": learner_metrics(hist[REG], gen["variants"].get(REG), int(learner["horizon"])),
-        "unregularised": learner_metrics(hist[UNREG], gen["variants"].get(UNREG), int(learner["horizon"])),
+        "regularised": learner_metrics(hist[REG], gen["variants"].get(REG), int(learner["horizon"]), gen["starts"]),
+        "unregularised": learner_metrics(hist[UNREG], gen["variants"].get(UNREG), int(learner["horizon"]),
+                                         gen["starts"]),
+        "alpha": alphas,
         "train_wall_time_s": {v: summaries[v]["wall_time_s"] for v in (REG, UNREG)},
     }
+    metrics["render_wall_time_s"] = timer.elapsed
     app.write_json(app.ROOT / "reports" / "metrics" / "cartpole.json", metrics)
     print(f"fig3, fig3.csv, cartpole.json written; regularised final {metrics['regularised']['reward_final_mean']:.1f}, "
           f"unregularised final {metrics['unregularised']['reward_final_mean']:.1f}")

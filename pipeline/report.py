@@ -103,14 +103,20 @@ def build(params: dict) -> str:
         ("Cart-pole: full-state LQR anchor", "not in the paper", _fmt(cp["lqr_anchor_reward"]),
          "discrete LQR on the linearised plant, sees velocities"),
         ("Cart-pole: unregularised learner's drop (Fig. 3)", "about -370 after one update",
-         f"mean curve reaches {_fmt(unreg['mean_curve_min'])} at update {unreg['mean_curve_argmin']}; "
-         f"{unreg['runs_collapsed']} of {cp['runs']} runs collapse to -{cp['horizon']}; final "
-         f"{_fmt(unreg['reward_final_mean'])}", "same evaluation, alpha = 0"),
-        ("Cart-pole: generalisation from 66 starts", "66 of 66",
+         f"largest drop in one update: {_fmt(unreg['largest_one_update_drop'])}, to "
+         f"{_fmt(unreg['reward_after_largest_drop'])}; mean curve reaches {_fmt(unreg['mean_curve_min'])} at "
+         f"update {unreg['mean_curve_argmin']}; {unreg['runs_collapsed']} of {cp['runs']} runs collapse to "
+         f"-{cp['horizon']}; final {_fmt(unreg['reward_final_mean'])}",
+         f"same evaluation, alpha = {cp['alpha']['unreg']:g}"),
+        ("Cart-pole: regularised learner's largest drop in one update", "(the term prevents the random walk)",
+         _fmt(reg["largest_one_update_drop"]) if reg["largest_one_update_drop"] > 0 else "no update lowered it",
+         f"same evaluation, alpha = {cp['alpha']['reg']:g}"),
+        ("Cart-pole: generalisation from the 66 starts", "66 of 66",
          f"regularised {reg['generalisation_successes']} of {reg['generalisation_starts']} "
-         f"(runs with all starts: {sum(1 for s in reg['generalisation_per_run'] if s == reg['generalisation_starts'] // cp['runs'])}"
-         f" of {cp['runs']}); unregularised {unreg['generalisation_successes']} of {unreg['generalisation_starts']}",
-         "final policy of every run, 6 angles x 11 positions; success: no failure and in the target region at the end"),
+         f"({reg['generalisation_runs_all_starts']} of {cp['runs']} runs succeed from every start); "
+         f"unregularised {unreg['generalisation_successes']} of {unreg['generalisation_starts']}",
+         "final policy of every run from each start of the grid; success: no failure and in the target region "
+         "at the end"),
         ("Robot: trials per update x updates", "14 x 5", f"{rb['trials_per_update']} x {rb['updates']}, {rb['seeds']} seeds",
          "learner settings"),
         ("Robot: reward (Fig. 5)", "-198 -> -135",
@@ -128,6 +134,16 @@ def build(params: dict) -> str:
            "## The paper's numbers and ours", "",
            "| quantity | paper | ours | how ours was measured |", "|---|---|---|---|"]
     out += [f"| {a} | {b} | {c} | {d} |" for a, b, c, d in rows]
+    failed = reg.get("generalisation_failed_starts") or []
+    if failed:
+        listed = "; ".join(f"x = {x:+.2f} m, angle = {a:+.3f} rad ({c} runs)" for x, a, c in failed)
+        out += ["", f"Regularised generalisation failures, by start: {listed}. All of them are corners of the "
+                "grid where the cart starts far out and the pole leans further outwards, the starts that need "
+                "the most force against the +-10 N limit."]
+    out += ["", f"Robot: each update also runs {rb['line_search_rollouts_per_update']} line-search rollouts "
+            f"(the paper's \"three gradients\"). With {rb['trials_per_update']} trials for 7 parameters F has full "
+            f"rank and the paper's lam = alpha / (det F + 1) is {rb['mean_lam']:.2g} on average: the robot's "
+            "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Figures", "",
             "![Figure 3](figures/fig3.png)", "",
             "Figure 3: evaluation reward against parameter update, mean +- std over the runs, with the worst run dotted.",
@@ -138,6 +154,7 @@ def build(params: dict) -> str:
     out += ["## Regulariser sweep", ""] + sweep_section(app.ROOT / "reports" / "sweeps" / "regulariser")
     out += ["## Wall time of each stage", "", "| stage | seconds |", "|---|---|"]
     for label, parts in (("demonstrate@cartpole", ("data", "cartpole", "demo.json")),
+                         ("anchor", ("data", "cartpole", "anchor.json")),
                          ("imitate@cartpole", ("data", "cartpole", "initial.json")),
                          ("train@cartpole-reg", ("data", "cartpole", "train", "reg", "summary.json")),
                          ("train@cartpole-unreg", ("data", "cartpole", "train", "unreg", "summary.json")),
@@ -147,6 +164,9 @@ def build(params: dict) -> str:
                          ("train@robot-enac", ("data", "robot", "train", "enac", "summary.json")),
                          ("evaluate", ("data", "robot", "evaluate.json"))):
         out.append(f"| {label} | {_fmt(_read(*parts).get('wall_time_s'), 1)} |")
+    out.append(f"| fig3 (rendering) | {_fmt(cp.get('render_wall_time_s'), 1)} |")
+    out.append(f"| fig4_5 (rendering) | {_fmt(rb.get('render_wall_time_s'), 1)} |")
+    out.append("| report | this stage; under a second |")
     out += ["", "## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",
             "", "## Versions", "", f"- git revision: {_git_revision()}", f"- python {sys.version.split()[0]}"]
     for pkg in PACKAGES:

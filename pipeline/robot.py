@@ -84,6 +84,7 @@ def _plt():
 
 
 def render_robot(exp: dict) -> None:
+    timer = app.Timer().__enter__()
     plt = _plt()
     ev = app.read_json(app.input_path("data", "robot", "evaluate.json", hint="run `dvc repro evaluate`"))
     with np.load(app.input_path("data", "robot", "demo.npz", hint="run `dvc repro demonstrate@robot`")) as d:
@@ -92,6 +93,7 @@ def render_robot(exp: dict) -> None:
     with np.load(path) as h:
         trial_reward = h["trial_reward"]
         guard = h["guard"]
+        lam = h["lam"]
     demo_json = app.read_json(app.input_path("data", "robot", "demo.json", hint="run `dvc repro demonstrate@robot`"))
     initial = app.read_json(app.input_path("data", "robot", "initial.json", hint="run `dvc repro imitate@robot`"))
 
@@ -160,6 +162,10 @@ def render_robot(exp: dict) -> None:
         "imitation_rms_free_run": initial["policies"][0]["rms_free_run"],
         "imitation_spectral_radius": initial["policies"][0]["spectral_radius"],
         "guard_events": int((guard > 0).sum()),
+        "mean_lam": float(lam.mean()) if lam.size else 0.0,
+        "line_search_rollouts_per_update": (len(learner["line_search_scales"]) * int(learner["line_search_trials"])
+                                            if learner["step_rule"] == "line_search" else 0),
+        "render_wall_time_s": timer.elapsed,
     }
     app.write_json(app.ROOT / "reports" / "metrics" / "robot.json", metrics)
     print(f"fig4, fig5, robot.json written; reward {metrics['reward_initial_mean']:.1f} -> "

@@ -54,8 +54,9 @@ def main(cfg) -> None:
     exp = experiment(cfg)
     name = cfg.exp
     variant = cfg.variant
-    learner, hist, seconds = run(cfg, exp, name, variant)
     out = app.output_dir("data", name, "train", str(variant or "default"))
+    app.check_fresh(out / "history.npz", out / "summary.json")
+    learner, hist, seconds = run(cfg, exp, name, variant)
     app.write_npz(out / "history.npz", **hist)
     ev = hist["eval_reward"]
     steps = int(ev.size) * (learner.trials_per_update + 1) * learner.horizon
@@ -73,6 +74,7 @@ def main(cfg) -> None:
         "trial_reward_final": hist["trial_reward"][:, -1],
         "eval_reward_min": ev[:, 1:].min(axis=1) if ev.shape[1] > 1 else ev[:, 0],
         "guard_events": int((hist["guard"] > 0).sum()),
+        "estimator_methods": {str(k): int(v) for k, v in zip(*np.unique(hist["method"], return_counts=True))},
         "diverged_trials": int(hist["diverged"].sum()),
     }
     app.write_json(out / "summary.json", summary)

@@ -354,3 +354,22 @@ def test_enac_rejects_unknown_options(rng):
     for alpha in (-0.1, np.nan, np.inf):
         with pytest.raises(ValueError, match="alpha"):
             enac(dlogpi, rewards, alpha=alpha)
+
+
+def test_ridge_survives_a_numerically_singular_regularised_fisher():
+    # Scores of size 1e6 make sigma_max(F) ~ 1e15, so F + 0.01 I is singular to working
+    # precision; the estimate must still be the ridge solution, not the unregularised one.
+    rng = np.random.default_rng(11)
+    m, d = 29, 38
+    dlogpi = 1e6 * rng.standard_normal((m, 1, d))
+    rewards = rng.standard_normal((m, 1))
+    lam = 0.01
+    res = enac(dlogpi, rewards, alpha=lam, regulariser="fixed")
+    assert res.method == "ridge-lstsq" and res.lam == lam
+    # independent oracle: ridge on the centred design through its SVD
+    psi = dlogpi[:, 0, :]
+    C = psi - psi.mean(axis=0)
+    t = rewards[:, 0] - rewards[:, 0].mean()
+    U, s, Vt = np.linalg.svd(C, full_matrices=False)
+    w = Vt.T @ ((s / (s**2 + lam)) * (U.T @ t))
+    np.testing.assert_allclose(res.gradient, w, rtol=1e-6, atol=1e-18)

@@ -47,8 +47,10 @@ class ENACResult:
     rank : int
         Numerical rank of the unregularised F.
     method : str
-        ``"listing"`` (matrix-inversion-lemma formulas of the listing) or
-        ``"lstsq"`` (minimum-norm least squares, baseline unpenalised).
+        ``"listing"`` (matrix-inversion-lemma formulas of the listing), ``"lstsq"``
+        (minimum-norm least squares, baseline unpenalised) or ``"ridge-lstsq"`` (the same
+        ridge solution as the listing, solved as augmented least squares because
+        F + lam I is numerically singular).
     regulariser : str
     alpha : float
     fisher_quadratic : float
@@ -213,13 +215,20 @@ def enac(dlogpi, rewards, *, baseline: str = "constant", alpha: float = 0.01, re
         w = np.linalg.solve(Freg, g - Phi @ b)
         method = "listing"
     else:
-        # Minimum-norm least squares with the baseline unpenalised: centre each
-        # baseline's column group (per trial for constant, per step for time-variant).
-        centred = rows - rows.mean(axis=0, keepdims=True)
-        target_c = targets - targets.mean(axis=0, keepdims=True)
-        w = np.linalg.lstsq(centred.reshape(-1, d), target_c.reshape(-1), rcond=None)[0]
+        # Least squares with the baseline unpenalised: centre each baseline's column group
+        # (per trial for constant, per step for time-variant). With lam > 0 (F + lam I
+        # numerically singular, e.g. huge scores) it stays the ridge solution, stacked as
+        # an augmented least-squares problem; with lam = 0 it is the minimum-norm solution.
+        centred = (rows - rows.mean(axis=0, keepdims=True)).reshape(-1, d)
+        target_c = (targets - targets.mean(axis=0, keepdims=True)).reshape(-1)
+        if lam > 0:
+            centred = np.vstack([centred, np.sqrt(lam) * np.eye(d)])
+            target_c = np.concatenate([target_c, np.zeros(d)])
+            method = "ridge-lstsq"
+        else:
+            method = "lstsq"
+        w = np.linalg.lstsq(centred, target_c, rcond=None)[0]
         b = (targets - rows @ w).mean(axis=0)
-        method = "lstsq"
 
     base = float(b[0]) if baseline == "constant" else np.asarray(b, dtype=float)
     if not np.all(np.isfinite(w)):

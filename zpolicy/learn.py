@@ -89,6 +89,9 @@ class LearnerConfig:
             if not ok:
                 raise ValueError(f"learner.{name} must be {what}, got {getattr(self, name)!r}")
 
+        for name in ("trials_per_update", "updates", "horizon", "guard_halvings", "line_search_trials"):
+            value = getattr(self, name)
+            need(isinstance(value, (int, np.integer)) and not isinstance(value, bool), name, "an int")
         need(self.trials_per_update >= 2, "trials_per_update", ">= 2")
         need(self.updates >= 0, "updates", ">= 0")
         need(self.horizon >= 1, "horizon", ">= 1")
@@ -165,9 +168,9 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
 def _estimate(cfg: LearnerConfig, dlogpi, rewards):
     if cfg.estimator == "reinforce":
         res = reinforce(dlogpi, rewards)
-        return res.gradient, 0.0, float("nan"), -1, float("nan")
+        return res.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce"
     res = enac(dlogpi, rewards, baseline=cfg.baseline, alpha=cfg.alpha, regulariser=cfg.regulariser)
-    return res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic
+    return res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method
 
 
 def _tile(a, reps):
@@ -213,6 +216,10 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         ``cond``, ``rank``, ``step_norm``, ``guard`` (S, U), ``step_scale`` (S, U).
     """
     seed_indices = [int(s) for s in seed_indices]
+    if not seed_indices:
+        raise ValueError("seed_indices must name at least one learning experiment")
+    if not controller.sigma > 0:
+        raise ValueError(f"policy sigma must be > 0 to explore and learn, got {controller.sigma}")
     S, T, H, U = len(seed_indices), cfg.trials_per_update, cfg.horizon, cfg.updates
     d = controller.n_params
     theta0 = np.asarray(theta0, float)
@@ -242,6 +249,7 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         "step_norm": np.zeros((S, U)),
         "guard": np.zeros((S, U), int),
         "step_scale": np.ones((S, U)),
+        "method": np.full((S, U), "", dtype="<U12"),
     }
     thetas = _tile(theta0, S)
     rounds = range(U + 1)
@@ -277,7 +285,8 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
                 continue
             dlogpi = controller.scores(thetas[i], ep.e[trials], ep.noise[trials], ep.applied[trials],
                                        ep.alive[trials])
-            g, lam, cond, rank, quad = _estimate(cfg, dlogpi, ep.rewards[trials])
+            g, lam, cond, rank, quad, method = _estimate(cfg, dlogpi, ep.rewards[trials])
+            hist["method"][i, k] = method
             grads.append(g)
             quads.append(quad)
             hist["lam"][i, k], hist["cond"][i, k], hist["rank"][i, k] = lam, cond, rank

@@ -95,6 +95,8 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
         noise = np.asarray(noise, dtype=float)
         if noise.shape != (n, horizon, controller.n_noise):
             raise ValueError(f"noise must be ({n}, {horizon}, {controller.n_noise}), got shape {noise.shape}")
+    if sensor_noise is not None:
+        sensor_noise = np.asarray(sensor_noise, dtype=float)
     if sensor_noise is not None and sensor_noise.shape != (n, horizon, k):
         raise ValueError(f"sensor_noise must be ({n}, {horizon}, {k}), got shape {sensor_noise.shape}")
 

@@ -46,6 +46,8 @@ import mujoco
 import numpy as np
 from mujoco import batch as mjbatch
 
+from .base import unstable_mask
+
 __all__ = [
     "BallInterception",
     "BallInterceptionBatch",
@@ -456,14 +458,15 @@ class BallInterceptionBatch:
             finite = np.all(np.isfinite(qpos), axis=1) & np.all(np.isfinite(qvel), axis=1)
             exploding = np.any(np.abs(qvel) > p.divergence_speed, axis=1) | (qpos[:, 5] < 0.5 * p.ball_radius)
             # A simulation MuJoCo stopped stepping (its warnings rose) counts as diverged too.
-            diverged_now = ~finite | exploding | (self.sim.status != 0) | self._bad_control
+            diverged_now = ~finite | exploding | unstable_mask(self.sim) | self._bad_control
             rel = qpos[:, 3:5] - qpos[:, 0:2]
             dist = np.hypot(rel[:, 0], rel[:, 1])
             cos, sin = np.cos(qpos[:, 2]), np.sin(qpos[:, 2])
             along = rel[:, 0] * cos + rel[:, 1] * sin
             lateral = -rel[:, 0] * sin + rel[:, 1] * cos
             relative_speed = np.hypot(qvel[:, 3] - qvel[:, 0], qvel[:, 4] - qvel[:, 1])
-            in_mouth = (along - self._touch <= p.capture_gap) & (np.abs(lateral) <= self._lateral)
+            # in front of the robot (along > 0), at the back of the mouth, between the arms
+            in_mouth = (along > 0) & (along - self._touch <= p.capture_gap) & (np.abs(lateral) <= self._lateral)
             has_ball = in_mouth & (relative_speed <= p.capture_speed) & ~diverged_now
             travel = np.hypot(qpos[:, 3] - self.ball_start[:, 0], qpos[:, 4] - self.ball_start[:, 1])
             lost_now = ~diverged_now & ((dist > p.lose_distance) | (travel > p.max_ball_travel))
