@@ -13,6 +13,7 @@ import numpy as np
 from pipeline import app
 from pipeline.config import experiment, make_controller, make_plant
 from zpolicy.learn import evaluate
+from zpolicy.plants.cartpole import in_target
 
 
 def grid(node: dict) -> np.ndarray:
@@ -34,10 +35,7 @@ def generalise(exp: dict, thetas: np.ndarray) -> dict:
     runs, n_starts = thetas.shape[0], starts.shape[0]
     rows = np.repeat(thetas, n_starts, axis=0)
     ep = evaluate(plant, ctrl, rows, np.tile(starts, (runs, 1)), horizon, nthread=2)
-    s = ep.final_state
-    p = plant.params
-    in_target = (np.abs(s[:, 0]) <= p.target_x) & (np.abs(s[:, 1]) <= p.target_angle)
-    success = (~ep.failed & in_target).reshape(runs, n_starts)
+    success = (~ep.failed & in_target(plant.params, ep.final_state)).reshape(runs, n_starts)
     return {
         "starts": starts,
         "success": success,

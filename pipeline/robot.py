@@ -9,10 +9,9 @@ import numpy as np
 import pandas as pd
 
 from pipeline import app
-from pipeline.config import ConfigError, make_controller, make_plant
+from pipeline.config import SUB_KEYS, ConfigError, make_controller, make_plant
 
-DEMO_KEYS = {"cruise_speed", "creep_speed", "brake_gain", "hand_rate", "reaction_delay", "jitter_std",
-             "jitter_time", "max_time"}
+DEMO_KEYS = SUB_KEYS[("robot", "demo")]  # the teleoperator's keyword arguments
 DEMO_STREAM = 0xDE30  # spawn key of the demonstration's random stream under the root seed
 EVAL_STREAM = 0xE7A1
 

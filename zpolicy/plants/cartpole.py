@@ -19,7 +19,7 @@ from .base import unstable_mask
 
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
-    "discrete_lqr", "run_state_feedback",
+    "discrete_lqr", "run_state_feedback", "in_target",
 ]
 
 XML_PATH = Path(__file__).with_name("cartpole.xml")
@@ -125,6 +125,13 @@ def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, forc
     return (m22 * q1 - m12 * q2) / det, (m11 * q2 - m12 * q1) / det
 
 
+def in_target(params: CartPoleParams, positions) -> np.ndarray:
+    """The target region of eq. 67 for rows (x, angle, ...): |x| <= target_x and |angle| <= target_angle."""
+    positions = np.atleast_2d(np.asarray(positions, dtype=float))
+    with np.errstate(invalid="ignore"):
+        return (np.abs(positions[:, 0]) <= params.target_x) & (np.abs(positions[:, 1]) <= params.target_angle)
+
+
 @dataclass
 class Outcome:
     reward: np.ndarray
@@ -208,10 +215,6 @@ class CartPoleBatch:
     def state(self) -> np.ndarray:
         return np.concatenate([self.qpos, self.qvel], axis=1)
 
-    def in_target(self) -> np.ndarray:
-        p = self.params
-        return (np.abs(self.qpos[:, 0]) <= p.target_x) & (np.abs(self.qpos[:, 1]) <= p.target_angle)
-
     def outcome(self) -> Outcome:
         p = self.params
         x = self.qpos[:, 0]
@@ -221,7 +224,7 @@ class CartPoleBatch:
         diverged = ~finite | unstable_mask(self.sim)
         with np.errstate(invalid="ignore"):
             failed = diverged | (np.abs(x) > p.x_limit) | (np.abs(angle) > p.angle_limit)
-            target = (np.abs(x) <= p.target_x) & (np.abs(angle) <= p.target_angle)
+            target = in_target(p, self.qpos)
         reward = np.where(target & ~failed, 0.0, -1.0)
         fill = np.full(self.n_sims, -1.0)
         return Outcome(reward, failed, fill, failed, diverged)
