@@ -1,26 +1,30 @@
 # The pipeline: `dvc repro` regenerates every figure and metric from nothing.
 # Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params), with
-# Hydra's own run directory and logs switched off; its params: list names exactly the keys it reads.
+# Hydra's run directory switched off; its folders come from here and only here (in_dir=, out_dir=),
+# and its params: list names exactly the keys it reads. Wall times go to logs/timings/ (no
+# stage's dependency, not hashed by DVC; `make timings`).
 vars:
   - app: >-
       --config-dir . --config-name params hydra.run.dir=. hydra.output_subdir=null
-      hydra/job_logging=disabled hydra/hydra_logging=disabled
+      hydra/job_logging=stdout hydra/hydra_logging=disabled timings=logs/timings
 
 stages:
   demonstrate:
     foreach: [cartpole, robot]
     do:
-      cmd: python -m pipeline.demonstrate ${app} exp=${item}
+      cmd: python -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
       deps:
         - pipeline/demonstrate.py
-        - pipeline/robot.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/io.py
+        - pipeline/experiments
         - zpolicy
       params:
         - seed
         - ${item}.plant
         - ${item}.demo
+        - ${item}.train.start    # the robot's demonstration starts there (the cart-pole's at demo.start)
       outs:
         - data/${item}/demo.npz
         - data/${item}/demo.json
@@ -28,13 +32,14 @@ stages:
   imitate:
     foreach: [cartpole, robot]
     do:
-      cmd: python -m pipeline.imitate ${app} exp=${item}
+      cmd: python -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
       deps:
         - data/${item}/demo.npz
         - pipeline/imitate.py
-        - pipeline/robot.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/io.py
+        - pipeline/experiments
         - zpolicy
       params:
         - seed
@@ -42,7 +47,6 @@ stages:
         - ${item}.policy
         - ${item}.imitate
         - ${item}.train.start
-        - ${item}.learner.horizon
       outs:
         - data/${item}/initial.json
 
@@ -52,69 +56,75 @@ stages:
       cartpole-unreg: {experiment: cartpole, variant: unreg}
       robot-enac: {experiment: robot, variant: enac}
     do:
-      cmd: python -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
+      cmd: >-
+        python -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
+        in_dir=data/${item.experiment} out_dir=data/${item.experiment}/train/${item.variant}
       deps:
         - data/${item.experiment}/initial.json
         - pipeline/train.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/io.py
+        - pipeline/experiments
         - zpolicy
       params:
         - seed
         - workers
         - ${item.experiment}.plant
         - ${item.experiment}.policy
-        - ${item.experiment}.learner
+        - ${item.experiment}.learners.${item.variant}
         - ${item.experiment}.train
       outs:
         - data/${item.experiment}/train/${item.variant}
 
   anchor:
-    cmd: python -m pipeline.anchor ${app}
+    cmd: python -m pipeline.anchor ${app} exp=cartpole out_dir=data/cartpole
     deps:
       - pipeline/anchor.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
       - zpolicy
     params:
       - cartpole.plant
       - cartpole.anchor
       - cartpole.train.start
-      - cartpole.learner.horizon
     outs:
       - data/cartpole/anchor.json
 
   generalise:
-    cmd: python -m pipeline.generalise ${app}
+    cmd: python -m pipeline.generalise ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/generalise.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
       - zpolicy
     params:
       - cartpole.plant
       - cartpole.policy
       - cartpole.generalise
-      - cartpole.train.variants
     outs:
       - data/cartpole/generalise.json
 
   evaluate:
-    cmd: python -m pipeline.evaluate ${app}
+    cmd: python -m pipeline.evaluate ${app} exp=robot variant=enac in_dir=data/robot out_dir=data/robot
     deps:
       - data/robot/train/enac
       - pipeline/evaluate.py
-      - pipeline/robot.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
       - zpolicy
     params:
       - seed
       - robot.plant
       - robot.policy
-      - robot.learner.horizon
       - robot.train.start
       - robot.evaluate
     outs:
@@ -122,7 +132,7 @@ stages:
 
   fig3:
     # Figure 3 and the cart-pole metrics
-    cmd: python -m pipeline.render ${app} exp=cartpole
+    cmd: python -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
@@ -131,10 +141,14 @@ stages:
       - data/cartpole/initial.json
       - data/cartpole/demo.json
       - pipeline/render.py
+      - pipeline/figures.py
+      - pipeline/metrics.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
     params:
-      - cartpole.learner
+      - cartpole.learners
     outs:
       - reports/figures/fig3.png:
           cache: false
@@ -146,7 +160,7 @@ stages:
 
   fig4_5:
     # Figures 4 and 5 and the robot metrics
-    cmd: python -m pipeline.render ${app} exp=robot
+    cmd: python -m pipeline.render ${app} exp=robot in_dir=data/robot out_dir=reports
     deps:
       - data/robot/train/enac
       - data/robot/evaluate.json
@@ -154,11 +168,13 @@ stages:
       - data/robot/demo.json
       - data/robot/initial.json
       - pipeline/render.py
-      - pipeline/robot.py
+      - pipeline/figures.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
     params:
-      - robot.learner
+      - robot.learners
     outs:
       - reports/figures/fig4.png:
           cache: false
@@ -173,31 +189,24 @@ stages:
           cache: false
 
   report:
-    cmd: python -m pipeline.report ${app}
+    cmd: python -m pipeline.report ${app} in_dir=reports out_dir=reports
     deps:
       - reports/metrics/cartpole.json
       - reports/metrics/robot.json
       - reports/figures/fig3.png
       - reports/figures/fig4.png
       - reports/figures/fig5.png
-      - data/cartpole/demo.json
-      - data/cartpole/initial.json
-      - data/cartpole/train/reg
-      - data/cartpole/train/unreg
-      - data/cartpole/generalise.json
-      - data/robot/demo.json
-      - data/robot/initial.json
-      - data/robot/train/enac
-      - data/robot/evaluate.json
       - reports/sweeps/regulariser/table.csv
       - reports/sweeps/regulariser/table.md
       - reports/sweeps/regulariser/figure.png
       - pipeline/report.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/io.py
     params:
       - seed
       - workers
+      - profile
       - cartpole
       - robot
     outs:

@@ -5,23 +5,27 @@ defaults:
   - experiment@cartpole: cartpole
   - experiment@robot: robot
   - profile: full
+  - override hydra/help: zpolicy
   - _self_
 
-seed: 0          # root seed; every learning run's streams are SeedSequence(seed, spawn_key=(run,))
+seed: 0          # root seed; learning run i draws from SeedSequence(seed, spawn_key=(i,)) (zpolicy.streams)
 workers: 2       # processes for the training stages (one MuJoCo thread each)
-progress: true   # progress bars on long stages
-exp: cartpole          # which experiment the pipeline apps run (cartpole or robot)
-variant: null          # a learner variant of <experiment>.train.variants applied over <experiment>.learner
+progress: true   # progress bars on long stages (shown on a terminal only)
+exp: cartpole    # which experiment a stage runs (a module of pipeline/experiments/)
+variant: null    # which of <exp>.learners the train stage trains; null: the first one
+in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null: none (hand runs)
+out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
+timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
 
 hydra:
   run:
-    dir: outputs/${hydra.job.name}
+    dir: outputs/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
-    dir: multirun/${hydra.job.name}
+    dir: multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false
   callbacks:
-    # a multirun refuses to start in a directory that already holds a sweep
-    fresh_sweep_dir:
-      _target_: pipeline.aggregate.FreshSweepDir
+    # a run or sweep refuses to start in a directory that already holds one, and then touches nothing
+    fresh_output_dir:
+      _target_: pipeline.callbacks.FreshOutputDir

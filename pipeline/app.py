@@ -1,134 +1,256 @@
-"""What every stage shares: the Hydra entry point, where outputs go, and writing them safely.
+"""What every stage shares: the Hydra entry point, one-line config errors, logging, folders, timings.
 
-Run by DVC, a stage reads ``params.yaml`` (``--config-dir . --config-name params``)
-and writes under ``data/`` or ``reports/``. Run by hand, it composes ``conf/`` and
-writes into its Hydra run or sweep directory, so hand runs never touch DVC outputs.
+A stage is ``@stage("name", outputs=...)`` over a function of a :class:`Run`. Run by
+DVC, the app reads ``params.yaml`` (``--config-dir . --config-name params``) and
+``dvc.yaml`` gives it ``in_dir=`` / ``out_dir=`` / ``timings=``; run by hand, it composes
+``conf/`` and writes only into its own (timestamped) Hydra run or sweep directory.
 """
 
 from __future__ import annotations
 
 import json
+import logging
+import os
 import re
 import sys
 import time
+from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
-import numpy as np
+from omegaconf import OmegaConf
+
+from pipeline import experiments
+from pipeline.config import ConfigError, RunConfig, plain, typed
+from pipeline.io import Folder, json_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
-SECTIONS = ("plant", "policy", "learner", "train", "demo", "imitate", "generalise", "anchor", "evaluate")
+SECTIONS = ("plant", "policy", "learner", "learners", "train", "demo", "imitate", "generalise", "anchor",
+            "evaluate")
 _SHORT = re.compile(r"^([+~]{0,2})(" + "|".join(SECTIONS) + r")([.=])")
+log = logging.getLogger("zpolicy")
+_WHOLE_PIPELINE = ("report",)  # stages that are not run per experiment
 
 
-def _expand_shorthand(argv: list) -> list:
-    """``learner.alpha=0`` means ``<exp>.learner.alpha=0`` for the experiment selected by ``exp=``."""
+def default_variant(exp: str, argv: list) -> str | None:
+    """The learner a hand run trains: ``variant=`` if given, else the experiment's first learner."""
+    for arg in argv:
+        if arg.startswith("variant=") and arg.split("=", 1)[1] not in ("", "null"):
+            return arg.split("=", 1)[1]
+    from hydra import compose, initialize_config_dir
+
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=[f"exp={exp}"])
+    names = list(cfg[exp]["learners"]) if exp in cfg and "learners" in cfg[exp] else []
+    return names[0] if names else None
+
+
+def expand_shorthand(argv: list) -> tuple[list, dict]:
+    """``learner.alpha=0`` means ``<exp>.learners.<variant>.alpha=0``, ``policy.sigma=1`` ``<exp>.policy.sigma=1``.
+
+    Returns the expanded arguments and a map from each expanded key to the one typed.
+    """
     exp = "cartpole"
     for arg in argv:
         if arg.startswith("exp="):
             exp = arg.split("=", 1)[1]
-    return [_SHORT.sub(lambda m: f"{m.group(1)}{exp}.{m.group(2)}{m.group(3)}", a) for a in argv]
+    out, typed_as = [], {}
+    variant = None
+    for arg in argv:
+        match = _SHORT.match(arg)
+        if not match:
+            out.append(arg)
+            continue
+        prefix = f"{exp}."
+        if match.group(2) == "learner":
+            variant = variant or default_variant(exp, argv)
+            prefix = f"{exp}.learners.{variant}"
+            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(3)}", arg)
+        else:
+            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(2)}{m.group(3)}", arg)
+        out.append(new)
+        typed_as[new.split("=", 1)[0].lstrip("+~")] = arg.split("=", 1)[0].lstrip("+~")
+    return out, typed_as
 
 
-def stage(fn):
-    """Turn ``fn(cfg)`` into a Hydra app over ``conf/config.yaml``."""
-    import hydra
+def _precheck(argv: list) -> None:
+    """Compose a single run's config before Hydra does, so a bad override is one line, not a trace."""
+    from hydra import compose, initialize_config_dir
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
 
-    def main():
-        sys.argv = [sys.argv[0]] + _expand_shorthand(sys.argv[1:])
-        hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(fn)()
-
-    main.__doc__ = fn.__doc__
-    return main
-
-
-def dvc_mode() -> bool:
-    """True when the app runs on params.yaml, as the DVC stages do."""
-    from hydra.core.hydra_config import HydraConfig
-
-    return HydraConfig.get().job.config_name == "params"
-
-
-def output_dir(*dvc_parts: str) -> Path:
-    """``ROOT/<dvc_parts>`` under DVC, else the Hydra job's own output directory."""
-    from hydra.core.hydra_config import HydraConfig
-
-    if dvc_mode():
-        return ROOT.joinpath(*dvc_parts)
-    return Path(HydraConfig.get().runtime.output_dir)
+    if any(a in ("-m", "--multirun") or a.startswith("--") or a.startswith("-") for a in argv):
+        return  # multirun, --help, --cfg, --config-dir ...: Hydra's own handling
+    overrides = [a for a in argv if not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
+    try:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            compose(config_name="config", overrides=overrides)
+    except (HydraException, OmegaConfBaseException, ValueError) as err:
+        text = " ".join(str(err).split())
+        unknown = re.match(r"Could not override '([^']+)'", text)
+        if unknown:
+            text = (f"{unknown.group(1)} is not a config key (`python -m pipeline.<stage> --help`; README, "
+                    "\"Configuration reference\")")
+        raise ConfigError(text) from None
 
 
-def fresh_file(path: Path) -> Path:
-    """Refuse to overwrite a result this run did not produce."""
-    path = Path(path)
-    if path.exists():
-        raise FileExistsError(
-            f"{path} already exists and was not produced by this run; remove it (or let `dvc repro` "
-            "do so) or choose another output directory (hydra.run.dir=... / hydra.sweep.dir=...)"
-        )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    return path
+@dataclass
+class Run:
+    """One stage run: the typed config, its experiment object and its folders."""
 
+    stage: str
+    config: RunConfig
+    sections: dict
+    params: dict
+    out: Folder
+    inputs: Folder | None
+    timings: Path | None
 
-def check_fresh(*paths: Path) -> None:
-    """Refuse at the start of a stage, before any work, if an output already exists."""
-    for path in paths:
-        if Path(path).exists():
-            fresh_file(path)
-
-
-def input_path(*parts: str, hint: str) -> Path:
-    path = ROOT.joinpath(*parts)
-    if not path.exists():
-        raise FileNotFoundError(f"{path} is missing; {hint}")
-    return path
-
-
-def _jsonable(obj):
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        v = float(obj)
-        return v if np.isfinite(v) else None  # JSON has no NaN/inf: recorded as null
-    if isinstance(obj, np.bool_):
-        return bool(obj)
-    if isinstance(obj, complex):
-        return [obj.real, obj.imag]
-    return obj
-
-
-def write_json(path: Path, data: dict) -> None:
-    with open(fresh_file(path), "w") as fh:
-        json.dump(_jsonable(data), fh, indent=2, sort_keys=False)
-        fh.write("\n")
-
-
-def read_json(path: Path) -> dict:
-    with open(path) as fh:
-        return json.load(fh)
-
-
-def write_npz(path: Path, **arrays) -> None:
-    with open(fresh_file(path), "wb") as fh:
-        np.savez_compressed(fh, **arrays)
-
-
-class Timer:
-    """Wall time of a stage, recorded in its outputs."""
-
-    def __enter__(self):
-        self.start = time.perf_counter()
-        return self
-
-    def __exit__(self, *exc):
-        self.seconds = time.perf_counter() - self.start
+    @cached_property
+    def experiment(self):
+        name = self.config.exp
+        return experiments.get(name)(self.sections[name], self.config.seed)
 
     @property
-    def elapsed(self) -> float:
-        return time.perf_counter() - self.start
+    def progress(self) -> bool:
+        """Progress bars only when asked for and on a terminal (DVC logs get no escape codes)."""
+        return bool(self.config.progress) and sys.stderr.isatty()
+
+    def label(self) -> str:
+        """``train@cartpole-reg``, ``demonstrate@robot``, ``report``: the stage's name in dvc.yaml."""
+        if self.stage in _WHOLE_PIPELINE:
+            return self.stage
+        parts = [self.config.exp] + ([self.config.variant] if self.stage == "train" and self.config.variant else [])
+        return f"{self.stage}@{'-'.join(parts)}"
+
+    def require_inputs(self, what: str) -> Folder:
+        if self.inputs is None:
+            raise ConfigError(f"in_dir is not set: stage {self.stage} reads {what}; pass in_dir=<folder> "
+                              "(e.g. in_dir=data/cartpole after `dvc repro`)")
+        return self.inputs
+
+
+def load(cfg) -> tuple[RunConfig, dict]:
+    """The whole composed config, typed: the run keys and every experiment's section."""
+    root = plain(cfg)
+    if not isinstance(root, dict):
+        raise ConfigError(f"the config must be a mapping, got {type(root).__name__}")
+    names = experiments.names()
+    unknown = sorted(set(root) - set(RunConfig.__dataclass_fields__) - set(names))
+    if unknown:
+        raise ConfigError(f"{unknown[0]} is not a config key (top-level keys: "
+                          f"{', '.join(list(RunConfig.__dataclass_fields__) + names)})")
+    run = typed(RunConfig, {k: v for k, v in root.items() if k not in names}, "")
+    missing = [n for n in names if n not in root]
+    if missing:
+        raise ConfigError(f"{missing[0]} is missing: the config has no section for experiment {missing[0]!r}")
+    if run.exp not in names:
+        raise ConfigError(f"exp must be one of {', '.join(names)}, got {run.exp!r}")
+    sections = {n: experiments.get(n).parse(root[n], n) for n in names}
+    if run.variant is not None and run.variant not in sections[run.exp].learners:
+        raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
+                          f"{', '.join(sections[run.exp].learners)}")
+    return run, sections
+
+
+def _output_folder(run: RunConfig, declared) -> Folder:
+    if run.out_dir is not None:
+        return Folder(Path(run.out_dir), declared)
+    from hydra.core.hydra_config import HydraConfig
+
+    return Folder(Path(HydraConfig.get().runtime.output_dir), declared)
+
+
+def stage(name: str, outputs):
+    """Turn ``fn(run)`` into the Hydra app of stage ``name``.
+
+    ``outputs``: the file names the stage writes under ``out_dir``, or a function of the
+    experiment class giving them. Every config mistake ends the app with one line
+    ``error: <key>: <what>`` on stderr and exit status 2; a failed stage with exit 1.
+    """
+    import hydra
+
+    def decorate(fn):
+        def task(cfg) -> None:
+            if not logging.getLogger().handlers:
+                logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
+            start = time.perf_counter()
+            try:
+                run = _prepare(name, outputs, cfg)
+                fn(run)
+            except ConfigError as err:
+                _fail(f"error: {_as_typed(str(err), _TYPED_AS)}", 2)
+            except (FileExistsError, FileNotFoundError, ValueError) as err:
+                if os.environ.get("HYDRA_FULL_ERROR") == "1":
+                    raise
+                _fail(f"error: {name}: {err} (HYDRA_FULL_ERROR=1 shows the traceback)", 1)
+            _record_time(run, time.perf_counter() - start)
+
+        task.__name__ = fn.__name__
+        task.__doc__ = fn.__doc__
+
+        def main():
+            argv, typed_as = expand_shorthand(sys.argv[1:])
+            _TYPED_AS.update(typed_as)
+            try:
+                _precheck(argv)
+            except ConfigError as err:
+                _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
+            # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
+            sys.argv = [sys.argv[0]] + argv + [f"hydra.job.name={name}"]
+            hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
+
+        main.__doc__ = fn.__doc__
+        return main
+
+    return decorate
+
+
+_TYPED_AS: dict = {}
+
+
+def _fail(message: str, status: int):
+    """One line on stderr and the exit status; SystemExit passes through Hydra's error report."""
+    print(message, file=sys.stderr, flush=True)
+    raise SystemExit(status)
+
+
+def _prepare(name: str, outputs, cfg) -> Run:
+    run_cfg, sections = load(cfg)
+    exp_cls = experiments.get(run_cfg.exp)
+    declared = outputs(exp_cls) if callable(outputs) else outputs
+    out = _output_folder(run_cfg, declared)
+    out.check_fresh()
+    inputs = Folder(Path(run_cfg.in_dir), hint="run `dvc repro` first") if run_cfg.in_dir else None
+    timings = Path(run_cfg.timings) if run_cfg.timings else None
+    return Run(name, run_cfg, sections, plain(cfg), out, inputs, timings)
+
+
+def _as_typed(text: str, typed_as: dict) -> str:
+    """Name the key as the user typed it too (``learner.alpha``) when the shorthand expanded it."""
+    for full, short in typed_as.items():
+        if full in text and short != full:
+            return text.replace(full, f"{full} (given as {short})", 1)
+    return text
+
+
+def _record_time(run: Run, seconds: float) -> None:
+    """Wall time: logged, and written where no stage reads it and DVC hashes nothing."""
+    label = run.label()
+    log.info("%s: %.1f s", label, seconds)
+    record = {"stage": label, "seconds": round(seconds, 3)}
+    if run.timings is not None:
+        run.timings.mkdir(parents=True, exist_ok=True)
+        (run.timings / f"{label}.json").write_bytes(json_bytes(record))
+    elif run.config.out_dir is None:
+        (run.out.root / "timings.json").write_bytes(json_bytes(record))
+
+
+def read_timings(folder: Path) -> list[dict]:
+    """Every timing record in ``folder`` (``make timings``)."""
+    return [json.loads(p.read_text()) for p in sorted(Path(folder).glob("*.json"))]
+
+
+def to_yaml(params: dict) -> str:
+    return OmegaConf.to_yaml(OmegaConf.create(params))

@@ -1,7 +1,9 @@
 """Compose ``conf/`` into ``params.yaml`` (``dvc repro`` never composes; DVC's ``exp run -S`` does).
 
-``python -m pipeline.compose [overrides...]`` writes params.yaml;
-``--check`` exits 1 if the committed params.yaml differs from the composition.
+``python -m pipeline.compose [overrides...]`` checks the composition (every key typed and
+range-checked, one line naming the key otherwise) and writes params.yaml;
+``--check`` exits 1 if the committed params.yaml differs from the composition;
+``--validate [FILE]`` only checks a params file (default params.yaml), as every stage does first.
 """
 
 from __future__ import annotations
@@ -11,8 +13,8 @@ import sys
 
 from omegaconf import OmegaConf
 
-from pipeline.app import CONF, ROOT
-from pipeline.config import check
+from pipeline.app import CONF, ROOT, load
+from pipeline.config import ConfigError
 
 
 def compose(overrides=()) -> str:
@@ -21,7 +23,7 @@ def compose(overrides=()) -> str:
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = hydra_compose(config_name="config", overrides=list(overrides))
-    check(cfg)
+    load(cfg)
     return OmegaConf.to_yaml(cfg, resolve=True)
 
 
@@ -30,8 +32,18 @@ def main(argv=None) -> int:
     parser.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. profile=smoke")
     parser.add_argument("--check", action="store_true", help="compare with params.yaml instead of writing")
     parser.add_argument("--output", default=str(ROOT / "params.yaml"))
+    parser.add_argument("--validate", nargs="?", const=str(ROOT / "params.yaml"), metavar="FILE",
+                        help="only check FILE (default params.yaml) against the schema")
     args = parser.parse_args(argv)
-    text = compose(args.overrides)
+    try:
+        if args.validate:
+            load(OmegaConf.load(args.validate))
+            print(f"{args.validate}: valid")
+            return 0
+        text = compose(args.overrides)
+    except ConfigError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
     if args.check:
         with open(args.output) as fh:
             current = fh.read()

@@ -1,126 +1,183 @@
-"""From the composed config to library objects, with a strict schema: unknown keys are errors."""
+"""The composed config turned into typed objects once, with one-line errors naming the full key.
+
+Every section is checked against a dataclass schema with ``OmegaConf.structured``:
+an unknown key, a missing key, a value of the wrong type or out of range is a
+:class:`ConfigError` whose message starts with the full key (``cartpole.learners.reg.alpha``).
+The library's dataclasses (``CartPoleParams``, ``LearnerConfig``, ...) are their own
+schemas; the pipeline's sections are the dataclasses below and in each experiment module.
+No default is ever filled in: ``conf/`` (composed into ``params.yaml``) holds every value.
+"""
 
 from __future__ import annotations
 
 import dataclasses
+import math
+import typing
+from dataclasses import dataclass
+from typing import Any, List, Optional
 
 from omegaconf import DictConfig, ListConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from zpolicy.controllers import SumController
-from zpolicy.learn import LearnerConfig
-
-TOP_KEYS = {"seed", "workers", "progress", "exp", "variant", "profile", "cartpole", "robot"}
-EXPERIMENTS = ("cartpole", "robot")
-
-# Keys of each experiment section (beyond plant/policy/learner, checked against the dataclasses).
-SECTION_KEYS = {
-    "cartpole": {
-        "plant", "policy", "learner", "demo", "imitate", "train", "anchor", "generalise",
-    },
-    "robot": {"plant", "policy", "learner", "demo", "imitate", "train", "evaluate"},
-}
-SUB_KEYS = {
-    ("cartpole", "demo"): {"start", "horizon", "gains"},
-    ("cartpole", "imitate"): {"ridge"},
-    ("cartpole", "train"): {"runs", "start", "variants"},
-    ("cartpole", "anchor"): {"q", "r"},
-    ("cartpole", "generalise"): {"positions", "angles", "horizon"},
-    ("robot", "imitate"): {"ridge"},
-    ("robot", "train"): {"runs", "start", "variants"},
-    ("robot", "demo"): {"cruise_speed", "creep_speed", "brake_gain", "hand_rate", "reaction_delay", "jitter_std",
-                        "jitter_time", "max_time"},
-    ("robot", "evaluate"): {"trials"},
-}
-POLICY_KEYS = {"degrees", "sigma", "mode"}
 
 
 class ConfigError(ValueError):
-    """A malformed configuration: names the key and what was expected."""
+    """A malformed configuration; the message names the full key and what was expected."""
 
 
-def to_dict(node):
+def plain(node) -> Any:
+    """An OmegaConf node as plain Python containers (anything else unchanged)."""
     if isinstance(node, (DictConfig, ListConfig)):
         return OmegaConf.to_container(node, resolve=True)
     return node
 
 
-def strict(node, allowed, where: str) -> dict:
-    node = to_dict(node)
+def _message(err: Exception) -> str:
+    return str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+
+
+def typed(cls, node, path: str):
+    """``node`` (a mapping) checked against the dataclass ``cls`` and turned into an instance.
+
+    Fields whose type is itself a dataclass are typed recursively; the others are
+    converted by ``OmegaConf.structured`` (so ``"abc"`` for a float is an error, as is
+    ``2.5`` for an int), then the dataclass's own ``__post_init__`` range-checks them.
+
+    Raises
+    ------
+    ConfigError
+        Naming ``path.<key>`` for an unknown, missing, mistyped or out-of-range key.
+    """
+    node = plain(node)
     if not isinstance(node, dict):
-        raise ConfigError(f"{where} must be a mapping, got {type(node).__name__}")
-    unknown = sorted(set(node) - set(allowed))
+        raise ConfigError(f"{path} must be a mapping of {cls.__name__} fields, got {node!r}")
+    if not path:  # the root: keys are named bare
+        return _typed_root(cls, node)
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    unknown = sorted(set(node) - set(names))
     if unknown:
-        raise ConfigError(f"unknown config key(s) {', '.join(where + '.' + k for k in unknown)}; "
-                          f"allowed: {', '.join(sorted(allowed))}")
-    return node
-
-
-def check(cfg) -> dict:
-    """Check the whole composed config; return it as a plain dict."""
-    root = strict(cfg, TOP_KEYS, "<root>")
-    for name in EXPERIMENTS:
-        if name in root:
-            exp = strict(root[name], SECTION_KEYS[name], name)
-            for (e, section), keys in SUB_KEYS.items():
-                if e == name and section in exp:
-                    strict(exp[section], keys, f"{name}.{section}")
-            if "policy" in exp:
-                strict(exp["policy"], POLICY_KEYS, f"{name}.policy")
-            if "learner" in exp:
-                strict(exp["learner"], {f.name for f in dataclasses.fields(LearnerConfig)}, f"{name}.learner")
-    if root.get("exp") not in EXPERIMENTS:
-        raise ConfigError(f"exp must be one of {EXPERIMENTS}, got {root.get('exp')!r}")
-    if root.get("seed") is None or not isinstance(root["seed"], int) or root["seed"] < 0:
-        raise ConfigError(f"seed must be an int >= 0, got {root.get('seed')!r}")
-    return root
-
-
-def experiment(cfg, name: str | None = None) -> dict:
-    root = check(cfg)
-    name = name or root["exp"]
-    if name not in root:
-        raise ConfigError(f"the config has no section for experiment {name!r}")
-    return root[name]
-
-
-def _dataclass(cls, node: dict, where: str):
-    names = {f.name for f in dataclasses.fields(cls)}
-    strict(node, names, where)
+        raise ConfigError(f"{path}.{unknown[0]} is not a config key; {path} has: {', '.join(names)}")
+    missing = [n for n in names if n not in node]
+    if missing:
+        raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see README, "
+                          "\"Configuration reference\")")
+    nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])]
+    flat = [n for n in names if n not in nested]
+    values = {n: _typed_nested(hints[n], node[n], f"{path}.{n}") for n in nested}
+    schema_cls = dataclasses.make_dataclass(f"{cls.__name__}Schema", [(n, _omega_type(hints[n])) for n in flat])
     try:
-        return cls(**node)
+        merged = OmegaConf.merge(OmegaConf.structured(schema_cls), {n: node[n] for n in flat})
+        values.update(OmegaConf.to_container(merged))
+    except OmegaConfBaseException as err:
+        key = getattr(err, "full_key", None) or ""
+        raise ConfigError(f"{path}.{key}: {_message(err)}") from None
+    try:
+        return cls(**values)
     except (TypeError, ValueError) as err:
-        raise ConfigError(f"{where}: {err}") from err
+        text = _message(err)
+        join = "." if text.split(" ", 1)[0].split(".")[0].split("[")[0] in names else ": "
+        raise ConfigError(f"{path}{join}{text}") from None
 
 
-def make_plant(node: dict):
-    node = dict(node)
-    kind = node.pop("kind", None)
-    if kind == "cartpole":
-        from zpolicy.plants.cartpole import CartPole, CartPoleParams
-
-        return CartPole(_dataclass(CartPoleParams, node, "plant"))
-    if kind == "ball_interception":
-        from zpolicy.plants.ball_interception import BallInterception, BallInterceptionParams
-
-        return BallInterception(_dataclass(BallInterceptionParams, node, "plant"))
-    raise ConfigError(f"plant.kind must be 'cartpole' or 'ball_interception', got {kind!r}")
-
-
-def make_controller(node: dict) -> SumController:
-    node = strict(node, POLICY_KEYS, "policy")
+def _typed_root(cls, node: dict):
     try:
-        return SumController(tuple(node["degrees"]), float(node["sigma"]), node["mode"])
-    except (TypeError, ValueError, KeyError) as err:
-        raise ConfigError(f"policy: {err}") from err
+        return typed(cls, node, "<root>")
+    except ConfigError as err:
+        raise ConfigError(str(err).replace("<root>.", "").replace("<root>", "the config")) from None
 
 
-def make_learner(exp: dict, variant: str | None = None) -> LearnerConfig:
-    node = dict(exp["learner"])
-    if variant is not None:
-        variants = exp.get("train", {}).get("variants", {}) or {}
-        if variant not in variants:
-            raise ConfigError(f"variant {variant!r} is not one of train.variants: {sorted(variants)}")
-        over = variants[variant] or {}
-        strict(over, set(node), f"train.variants.{variant}")
-        node.update(over)
-    return _dataclass(LearnerConfig, node, "learner")
+def _dict_of_dataclass(hint) -> bool:
+    args = typing.get_args(hint)
+    return typing.get_origin(hint) is dict and len(args) == 2 and dataclasses.is_dataclass(args[1])
+
+
+def _typed_nested(hint, node, path: str):
+    if not _dict_of_dataclass(hint):
+        return typed(hint, node, path)
+    node = plain(node)
+    if not isinstance(node, dict) or not node:
+        raise ConfigError(f"{path} must be a non-empty mapping of name -> {typing.get_args(hint)[1].__name__}, "
+                          f"got {node!r}")
+    return {str(name): typed(typing.get_args(hint)[1], sub, f"{path}.{name}") for name, sub in node.items()}
+
+
+def _omega_type(hint):
+    """The type OmegaConf checks a value against (a tuple of numbers is a list of floats)."""
+    if hint is tuple or typing.get_origin(hint) is tuple:
+        return List[float]
+    return hint
+
+
+def need(ok: bool, key: str, what: str, value) -> None:
+    """Raise ``ValueError("<key> must be <what>, got <value>")`` unless ``ok``."""
+    if not ok:
+        raise ValueError(f"{key} must be {what}, got {value!r}")
+
+
+def finite(*values) -> bool:
+    return all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
+
+
+@dataclass
+class PolicyConfig:
+    """The controller: one z-policy per controller input (Fig. 2)."""
+
+    degrees: List[int]
+    sigma: float
+    mode: str
+
+    def __post_init__(self):
+        need(finite(self.sigma) and self.sigma > 0, "sigma", "finite and > 0 (the learners explore with it)",
+             self.sigma)
+
+    def controller(self) -> SumController:
+        return SumController(tuple(self.degrees), float(self.sigma), self.mode)
+
+
+@dataclass
+class ImitateConfig:
+    """The teacher-forced fit (eq. 55-58) and its closed-loop check."""
+
+    ridge: float
+    horizon: int   # steps of the noise-free closed-loop check of the imitation from the training start
+
+    def __post_init__(self):
+        need(finite(self.ridge) and self.ridge >= 0, "ridge", "finite and >= 0", self.ridge)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
+class TrainConfig:
+    """Independent learning runs (seeds 0..runs-1) from one start state."""
+
+    runs: int
+    start: List[float]
+
+    def __post_init__(self):
+        need(self.runs >= 1, "runs", ">= 1", self.runs)
+        need(len(self.start) >= 1 and finite(*self.start), "start", "a non-empty list of finite numbers",
+             self.start)
+
+
+@dataclass
+class RunConfig:
+    """The top-level keys: what to run and where (see README, "Configuration reference")."""
+
+    seed: int
+    workers: int
+    progress: bool
+    exp: str
+    variant: Optional[str]
+    profile: str
+    in_dir: Optional[str]
+    out_dir: Optional[str]
+    timings: Optional[str]
+
+    def __post_init__(self):
+        need(self.seed >= 0, "seed", "an int >= 0", self.seed)
+        need(self.workers >= 1, "workers", "an int >= 1", self.workers)
+
+
+TOP_KEYS = tuple(f.name for f in dataclasses.fields(RunConfig))

@@ -1,34 +1,26 @@
-"""Stage `report`: ``reports/REPORT.md``, the paper's numbers beside ours, from the pipeline's outputs.
+"""Stage `report`: ``REPORT.md``, the paper's numbers beside ours, from the pipeline's outputs.
 
-Every value in the report is read from files the pipeline wrote (metrics, stage
-summaries, the regulariser sweep's table); nothing is typed in except the paper's
-own numbers, which are quoted as such.
+Reads from ``in_dir`` (``reports/``) the metrics, figures and the regulariser sweep's
+table; nothing is typed in except the paper's own numbers, which are quoted as such.
+The report holds nothing that changes between runs of the same commit (no wall times,
+dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for byte.
 """
 
 from __future__ import annotations
 
 import importlib.metadata as md
-import subprocess
+import logging
 import sys
-from pathlib import Path
 
 import yaml
 
 from pipeline import app
+from pipeline.io import Folder
+
+OUTPUTS = ("REPORT.md",)
+log = logging.getLogger(__name__)
 
 PACKAGES = ("numpy", "scipy", "pandas", "matplotlib", "mujoco", "hydra-core", "omegaconf", "dvc", "control")
-
-
-def _git_revision() -> str:
-    try:
-        rev = subprocess.run(["git", "rev-parse", "--short=12", "HEAD"], cwd=app.ROOT, capture_output=True,
-                             text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "zpolicy", "pipeline",
-                                "conf", "params.yaml", "dvc.yaml"], cwd=app.ROOT, capture_output=True,
-                               text=True).stdout.strip()
-        return rev + (" (with uncommitted changes to code or config)" if dirty else "")
-    except (OSError, subprocess.CalledProcessError):
-        return "unknown (not a git checkout)"
 
 
 def _fmt(x, digits=1) -> str:
@@ -37,10 +29,6 @@ def _fmt(x, digits=1) -> str:
     if isinstance(x, (int,)) and not isinstance(x, bool):
         return str(x)
     return f"{x:.{digits}f}"
-
-
-def _read(*parts):
-    return app.read_json(app.input_path(*parts, hint="run `dvc repro` first"))
 
 
 def sweep_conclusion(frame) -> list:
@@ -67,7 +55,7 @@ def sweep_conclusion(frame) -> list:
     return lines
 
 
-def sweep_section(sweep: Path) -> list:
+def sweep_section(sweep) -> list:
     table, csv = sweep / "table.md", sweep / "table.csv"
     if not (table.exists() and csv.exists()):
         return ["Not run yet: see README, \"Parameter sweeps\" (`make sweep`).", ""]
@@ -84,9 +72,9 @@ def sweep_section(sweep: Path) -> list:
     return out
 
 
-def build(params: dict) -> str:
-    cp = _read("reports", "metrics", "cartpole.json")
-    rb = _read("reports", "metrics", "robot.json")
+def build(inputs: Folder, params: dict) -> str:
+    cp = inputs.json("metrics/cartpole.json")
+    rb = inputs.json("metrics/robot.json")
     reg, unreg = cp["regularised"], cp["unregularised"]
     n_trials = cp["trials_per_update"] * cp["updates"]
     faster = (rb["intercept_time_initial_s"] - rb["intercept_time_final_s"]
@@ -151,24 +139,12 @@ def build(params: dict) -> str:
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
-    out += ["## Regulariser sweep", ""] + sweep_section(app.ROOT / "reports" / "sweeps" / "regulariser")
-    out += ["## Wall time of each stage", "", "| stage | seconds |", "|---|---|"]
-    for label, parts in (("demonstrate@cartpole", ("data", "cartpole", "demo.json")),
-                         ("anchor", ("data", "cartpole", "anchor.json")),
-                         ("imitate@cartpole", ("data", "cartpole", "initial.json")),
-                         ("train@cartpole-reg", ("data", "cartpole", "train", "reg", "summary.json")),
-                         ("train@cartpole-unreg", ("data", "cartpole", "train", "unreg", "summary.json")),
-                         ("generalise", ("data", "cartpole", "generalise.json")),
-                         ("demonstrate@robot", ("data", "robot", "demo.json")),
-                         ("imitate@robot", ("data", "robot", "initial.json")),
-                         ("train@robot-enac", ("data", "robot", "train", "enac", "summary.json")),
-                         ("evaluate", ("data", "robot", "evaluate.json"))):
-        out.append(f"| {label} | {_fmt(_read(*parts).get('wall_time_s'), 1)} |")
-    out.append(f"| fig3 (rendering) | {_fmt(cp.get('render_wall_time_s'), 1)} |")
-    out.append(f"| fig4_5 (rendering) | {_fmt(rb.get('render_wall_time_s'), 1)} |")
-    out.append("| report | this stage; under a second |")
-    out += ["", "## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",
-            "", "## Versions", "", f"- git revision: {_git_revision()}", f"- python {sys.version.split()[0]}"]
+    out += ["## Regulariser sweep", ""] + sweep_section(inputs.root / "sweeps" / "regulariser")
+    out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "
+            "logs its own, and `make timings` tabulates the last run's from `logs/timings/`.", ""]
+    out += ["## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",
+            "", "## Versions", "", "The code and data behind every number: `dvc.lock` (hashes of every stage's "
+            "code, parameters and outputs).", "", f"- python {sys.version.split()[0]}"]
     for pkg in PACKAGES:
         try:
             out.append(f"- {pkg} {md.version(pkg)}")
@@ -177,16 +153,13 @@ def build(params: dict) -> str:
     return "\n".join(out) + "\n"
 
 
-@app.stage
-def main(cfg) -> None:
-    """Write reports/REPORT.md."""
-    from pipeline.config import check
-
-    params = check(cfg)
-    text = build(params)
-    with open(app.fresh_file(app.ROOT / "reports" / "REPORT.md"), "w") as fh:
-        fh.write(text)
-    print(f"wrote {Path('reports') / 'REPORT.md'}")
+@app.stage("report", OUTPUTS)
+def main(run: app.Run) -> None:
+    """Write REPORT.md from the pipeline's outputs (in_dir=reports)."""
+    # exactly the keys of the stage's params: list in dvc.yaml (the others are per-stage choices)
+    params = {k: v for k, v in run.params.items() if k in ("seed", "workers", "profile", *run.sections)}
+    run.out.write_text("REPORT.md", build(run.require_inputs("metrics/*.json"), params))
+    log.info("wrote %s", run.out.root / "REPORT.md")
 
 
 if __name__ == "__main__":

@@ -6,16 +6,22 @@ import numpy as np
 import pytest
 
 from zpolicy.controllers import SumController
+from zpolicy.demonstrators import teleoperator_demo
 from zpolicy.plants.ball_interception import (
     BallInterception,
     BallInterceptionParams,
     restitution,
-    teleoperator_demo,
 )
 from zpolicy.rollout import rollout
 
 PLANT = BallInterception()
 DT = PLANT.control_period
+START = 2.0  # the paper's start: the ball at rest 2 m straight ahead (V-B)
+
+
+def straight_ahead(n, distance=START):
+    """(n, 1) start rows: the ball at rest ``distance`` m straight ahead."""
+    return np.full((n, 1), distance)
 
 
 def run_constant(plant, starts, speeds, n_steps):
@@ -39,11 +45,37 @@ def run_constant(plant, starts, speeds, n_steps):
     ("robot_mass", 0.0), ("max_speed", -1.0), ("max_force", np.nan), ("ball_radius", 0.2),
     ("ball_rolling_friction", -0.001), ("bumper_dampratio", 0.0), ("control_period", np.inf),
     ("substeps", 2.5), ("capture_steps", 0), ("sensor_noise_std", -0.1), ("outlier_probability", 1.5),
-    ("bumper_timeconst", 0.001), ("lose_distance", 1.0), ("capture_speed", 0.0),
+    ("bumper_timeconst", 0.001), ("lose_distance", 0.0), ("capture_speed", 0.0), ("capture_steps", True),
+    ("yaw_gain", "4"),
 ])
 def test_bad_params_raise_naming_the_field(field, value):
     with pytest.raises(ValueError, match=field):
         BallInterceptionParams(**{field: value})
+
+
+def test_the_start_is_not_a_plant_parameter():
+    # the start belongs to the experiment: the plant accepts a short lose_distance, the reset checks it
+    assert not hasattr(BallInterceptionParams(), "start_distance")
+    with pytest.raises(TypeError):
+        BallInterceptionParams(start_distance=2.0)
+    plant = BallInterception(BallInterceptionParams(lose_distance=1.5))
+    batch = plant.batch(1)
+    batch.reset(straight_ahead(1, 1.0))  # centre distance 1.0 + 0.33 m < 1.5 m
+    with pytest.raises(ValueError, match="lose_distance"):
+        batch.reset(straight_ahead(1, 1.2))
+
+
+@pytest.mark.parametrize("n_sims", [0, -2, 2.5, True])
+def test_batch_size_must_be_a_positive_int(n_sims):
+    with pytest.raises(ValueError, match="n_sims"):
+        PLANT.batch(n_sims)
+
+
+def test_params_of_another_plant_are_refused():
+    from zpolicy.plants.cartpole import CartPoleParams
+
+    with pytest.raises(TypeError, match="params"):
+        BallInterception(CartPoleParams())
 
 
 def test_model_carries_the_parameters():
@@ -166,7 +198,7 @@ def test_rollout_engine_drives_the_plant():
     theta = np.array([[1.0], [2.0], [50.0]])  # u = k e; k = 50 saturates at max_speed
     batch = PLANT.batch(3)
     horizon = 200
-    ep = rollout(batch, controller, theta, PLANT.default_starts(3), horizon)
+    ep = rollout(batch, controller, theta, straight_ahead(3), horizon)
     assert np.all(np.isfinite(ep.rewards))
     np.testing.assert_array_equal(ep.end_step[:2], batch.capture_step[:2])
     for i in (0, 1):  # -1 per step, the final reward, then fill 0
@@ -182,7 +214,7 @@ def test_rollout_engine_drives_the_plant():
 
 def test_nan_control_is_a_diverged_failure_without_nan_rewards():
     batch = PLANT.batch(3)
-    batch.reset(PLANT.default_starts(3))
+    batch.reset(straight_ahead(3))
     batch.apply(np.array([np.nan, 0.5, np.inf]))
     out = batch.outcome()
     np.testing.assert_array_equal(out.diverged, [True, False, True])
@@ -194,7 +226,7 @@ def test_nan_control_is_a_diverged_failure_without_nan_rewards():
         batch.apply(np.array([0.0, 0.5, 0.0]))
     assert batch.outcome().reward[0] == -1.0  # stays ended, counted at fill
     single = PLANT.batch(1)
-    single.reset(PLANT.default_starts(1))
+    single.reset(straight_ahead(1))
     for _ in range(6):
         single.apply(np.array([0.5]))
     np.testing.assert_array_equal(batch.state()[1], single.state()[0])  # the healthy sim is untouched
@@ -202,7 +234,7 @@ def test_nan_control_is_a_diverged_failure_without_nan_rewards():
 
 def test_exploding_state_is_diverged():
     batch = PLANT.batch(2)
-    batch.reset(PLANT.default_starts(2))
+    batch.reset(straight_ahead(2))
     batch.qvel[0, 3] = 1e3  # a ball shot off at 1 km/s
     batch.apply(np.array([0.5, 0.5]))
     out = batch.outcome()
@@ -280,8 +312,8 @@ def test_sensor_noise_is_reproducible_and_can_be_off():
         plant.sample_sensor_noise(3, 5, 40)
     # the controller input is the true distance plus exactly the given noise
     batch = plant.batch(5)
-    batch.reset(plant.default_starts(5))
-    np.testing.assert_allclose(batch.controller_inputs(a[:, 0]), 2.0 + a[:, 0], atol=1e-12)
+    batch.reset(straight_ahead(5))
+    np.testing.assert_allclose(batch.controller_inputs(a[:, 0]), START + a[:, 0], atol=1e-12)
 
 
 # --- demonstrator ---------------------------------------------------------------------------------
@@ -289,7 +321,7 @@ def test_sensor_noise_is_reproducible_and_can_be_off():
 
 def test_teleoperator_captures_the_ball_slowly_accelerating_then_braking():
     p = PLANT.params
-    demo = teleoperator_demo(PLANT, np.random.default_rng(0))
+    demo = teleoperator_demo(PLANT, np.random.default_rng(0), start_distance=START)
     assert demo.captured and not demo.failed
     assert 4.0 <= demo.capture_time <= 7.0  # the paper's human needed ~198 steps (6.6 s at 30 Hz)
     n = demo.capture_step + 1
@@ -303,15 +335,30 @@ def test_teleoperator_captures_the_ball_slowly_accelerating_then_braking():
     # e is the noisy distance: starts near 2 m, ends near 0
     assert np.median(demo.e[:10]) == pytest.approx(2.0, abs=0.1)
     assert np.median(demo.e[-10:]) < 0.1
-    again = teleoperator_demo(PLANT, np.random.default_rng(0))
+    again = teleoperator_demo(PLANT, np.random.default_rng(0), start_distance=START)
     np.testing.assert_array_equal(demo.u, again.u)
     np.testing.assert_array_equal(demo.e, again.e)
 
 
+def test_teleoperator_starts_where_it_is_told():
+    near = teleoperator_demo(PLANT, np.random.default_rng(0), start_distance=1.0)
+    sensor = PLANT.sample_sensor_noise(np.random.default_rng(0), 1, 1)  # the rng's first draws
+    # before the first step the operator sees the true start distance plus that noise
+    assert near.e[0] == pytest.approx(1.0 + sensor[0, 0, 0], abs=1e-12)
+    assert near.captured and near.capture_step < teleoperator_demo(
+        PLANT, np.random.default_rng(0), start_distance=START).capture_step
+
+
 def test_teleoperator_validates_its_arguments():
+    rng = np.random.default_rng(0)
+    with pytest.raises(TypeError, match="start_distance"):
+        teleoperator_demo(PLANT, rng)  # required: the start belongs to the experiment
+    for bad in (-0.5, np.nan, np.inf, None, True):
+        with pytest.raises(ValueError, match="start_distance"):
+            teleoperator_demo(PLANT, rng, start_distance=bad)
     with pytest.raises(ValueError, match="cruise_speed"):
-        teleoperator_demo(PLANT, np.random.default_rng(0), cruise_speed=0.0)
+        teleoperator_demo(PLANT, rng, start_distance=START, cruise_speed=0.0)
     with pytest.raises(ValueError, match="reaction_delay"):
-        teleoperator_demo(PLANT, np.random.default_rng(0), reaction_delay=-0.1)
+        teleoperator_demo(PLANT, rng, start_distance=START, reaction_delay=-0.1)
     with pytest.raises(TypeError, match="rng"):
-        teleoperator_demo(PLANT, 0)
+        teleoperator_demo(PLANT, 0, start_distance=START)

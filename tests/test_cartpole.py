@@ -137,10 +137,41 @@ def test_lockstep_batch_equals_single_simulations():
         np.testing.assert_array_equal(single.state()[0], together[i])  # bit-identical
 
 
-def test_bad_params_name_the_field():
-    with pytest.raises(ValueError, match="mass_pole"):
-        CartPoleParams(mass_pole=-1)
-    with pytest.raises(ValueError, match="substeps"):
-        CartPoleParams(substeps=0)
+@pytest.mark.parametrize("field, value, message", [
+    ("mass_pole", -1, "cart-pole parameter mass_pole must be > 0, got -1"),
+    ("gravity", -9.8, "cart-pole parameter gravity must be >= 0, got -9.8"),
+    ("force_max", np.inf, "cart-pole parameter force_max must be finite, got inf"),
+    ("substeps", 0, "cart-pole parameter substeps must be an int >= 1, got 0"),
+    ("substeps", 1.5, "cart-pole parameter substeps must be an int >= 1, got 1.5"),
+    ("half_length", True, "cart-pole parameter half_length must be a number, got True"),
+])
+def test_bad_params_name_the_field_and_value(field, value, message):
+    with pytest.raises(ValueError) as info:
+        CartPoleParams(**{field: value})
+    assert str(info.value) == message
+
+
+def test_bad_batches_and_starts_are_refused():
     with pytest.raises(ValueError, match="starts"):
         CartPole().batch(2).reset(np.zeros((3, 2)))
+    with pytest.raises(ValueError, match="n_sims"):
+        CartPole().batch(0)
+    with pytest.raises(TypeError, match="params"):
+        CartPole(params={"mass_pole": 0.1})
+
+
+def test_plant_pickles_and_rebuilds_the_same_physics():
+    import pickle
+
+    plant = CartPole(CartPoleParams(mass_pole=0.2, substeps=2))
+    clone = pickle.loads(pickle.dumps(plant))
+    assert clone.params == plant.params and clone.control_period == 0.02
+    states = []
+    for p in (plant, clone):
+        batch = p.batch(2, nthread=2)
+        batch.reset(np.array([[0.1, 0.05], [-0.2, 0.0]]))
+        for _ in range(30):
+            batch.apply(np.array([1.0, -2.0]))
+        states.append(batch.state())
+    np.testing.assert_array_equal(states[0], states[1])
+    assert states[0].shape == (2, 4)

@@ -1,16 +1,17 @@
-"""The lockstep engine and the shared update loop: determinism, masking, equivalence with lfilter."""
+"""The lockstep engine, the named random streams and the shared update loop: determinism, masking,
+equivalence with lfilter, the line search, the history record."""
 
 import numpy as np
 import pytest
 from scipy import signal
 
-from zpolicy import SumController
+from zpolicy import SumController, streams
 from zpolicy.demonstrators import pd_sample_controllers
 from zpolicy.imitation import fit_zpolicy
-from zpolicy.learn import LearnerConfig, propose_step, train, train_parallel
+from zpolicy.learn import GuardEvent, History, LearnerConfig, propose_step, seed_streams, train, train_parallel
 from zpolicy.plants.cartpole import CartPole
 from zpolicy.policy import theta_to_ba
-from zpolicy.rollout import rollout
+from zpolicy.rollout import evaluate, rollout
 
 
 @pytest.fixture(scope="module")
@@ -93,11 +94,11 @@ def test_same_seed_same_numbers_and_adding_seeds_changes_nothing(setup):
     b = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=7, seed_indices=[0, 1])
     c = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=7, seed_indices=[0, 1, 2])
     d = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=8, seed_indices=[0, 1])
-    for key in a:
-        np.testing.assert_array_equal(a[key], b[key])  # bit for bit
-        np.testing.assert_array_equal(a[key], c[key][:2])
-    assert not np.array_equal(a["theta"][:, -1], d["theta"][:, -1])
-    assert np.any(a["theta"][:, 1] != a["theta"][:, 0])  # it did update
+    for key, value in a.arrays().items():
+        np.testing.assert_array_equal(value, getattr(b, key))  # bit for bit
+        np.testing.assert_array_equal(value, getattr(c, key)[:2])
+    assert not np.array_equal(a.theta[:, -1], d.theta[:, -1])
+    assert np.any(a.theta[:, 1] != a.theta[:, 0])  # it did update
 
 
 def test_parallel_workers_give_the_single_process_numbers(setup):
@@ -106,16 +107,50 @@ def test_parallel_workers_give_the_single_process_numbers(setup):
     cfg = small_cfg(updates=1)
     a = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=3, seed_indices=[0, 1, 2])
     b = train_parallel(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=3, seed_indices=[0, 1, 2], workers=2)
-    for key in a:
-        np.testing.assert_array_equal(a[key], b[key])
+    assert isinstance(b, History)
+    for key, value in a.arrays().items():
+        np.testing.assert_array_equal(value, getattr(b, key))
 
 
-def test_line_search_keeps_one_of_the_scales(setup):
+def test_line_search_with_one_scale_takes_that_fraction_of_the_fixed_step(setup):
     plant, theta0 = setup
     ctrl = SumController((10, 10), 2.0)
-    cfg = small_cfg(step_rule="line_search", line_search_scales=(0.5, 1.0, 2.0), line_search_trials=2)
+    # 300 steps: long enough to reach the target, so the returns and the gradient are not constant
+    fixed = train(plant, ctrl, theta0, [0.5, 0.05], small_cfg(updates=1, horizon=300), root_seed=0,
+                  seed_indices=[0, 1])
+    half = train(plant, ctrl, theta0, [0.5, 0.05],
+                 small_cfg(updates=1, horizon=300, step_rule="line_search", line_search_scales=(0.5,),
+                           line_search_trials=2),
+                 root_seed=0, seed_indices=[0, 1])
+    assert np.all(fixed.step_norm > 1e-3)  # a real step, far above the rounding of theta
+    # the line search draws from its own stream, so the first gradient is the fixed rule's; its only
+    # candidate is half that step (skipping the search would keep scale 1 and the whole step)
+    np.testing.assert_array_equal(half.step_scale, 0.5)
+    np.testing.assert_allclose(half.step_norm, 0.5 * fixed.step_norm, rtol=1e-12)
+    # theta is O(300): its rounding, ~1e-13, bounds the error of the differences
+    np.testing.assert_allclose(half.theta[:, 1] - theta0, 0.5 * (fixed.theta[:, 1] - theta0), rtol=0, atol=1e-12)
+
+
+def test_line_search_keeps_the_scale_with_the_best_mean_return(setup):
+    plant, theta0 = setup
+    ctrl = SumController((10, 10), 2.0)
+    scales, trials, horizon = (0.5, 1.0, 2.0), 2, 300
+    cfg = small_cfg(updates=1, horizon=horizon, step_rule="line_search", line_search_scales=scales,
+                    line_search_trials=trials)
     h = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=0, seed_indices=[0])
-    assert set(np.unique(h["step_scale"])) <= {0.5, 1.0, 2.0}
+    fixed = train(plant, ctrl, theta0, [0.5, 0.05], small_cfg(updates=1, horizon=horizon), root_seed=0,
+                  seed_indices=[0])
+    # independently: the candidates theta0 + c lr g (lr g is the fixed rule's step: no cap, no guard),
+    # each run on `trials` episodes with exploration noise from the run's "search" stream
+    step = fixed.theta[0, 1] - theta0
+    search = seed_streams(0, 0)["search"]
+    noise = ctrl.sigma * search.standard_normal((len(scales) * trials, horizon, ctrl.n_noise))
+    rows = np.repeat([theta0 + c * step for c in scales], trials, axis=0)
+    ep = rollout(plant.batch(len(rows)), ctrl, rows, np.tile([0.5, 0.05], (len(rows), 1)), horizon, noise)
+    means = ep.returns.reshape(len(scales), trials).mean(axis=1)
+    assert len(set(means)) == len(scales)  # no tie: the choice is decided by the returns
+    assert h.step_scale[0, 0] == scales[int(np.argmax(means))]
+    np.testing.assert_allclose(h.theta[0, 1], theta0 + h.step_scale[0, 0] * step, rtol=0, atol=1e-12)
 
 
 def test_stability_guard_shrinks_or_rejects():
@@ -124,15 +159,151 @@ def test_stability_guard_shrinks_or_rejects():
     push = np.array([0.0, 0.0, 1.0])  # would move the pole to 0.5 + lr * g
     cfg = LearnerConfig(learning_rate=1.0, guard="shrink", guard_halvings=4)
     new, norm, event = propose_step(ctrl, theta, push, cfg)
-    assert event == 1 and ctrl.spectral_radius(new) < 1 and norm == pytest.approx(0.25)
+    assert event is GuardEvent.SHRUNK and ctrl.spectral_radius(new) < 1 and norm == pytest.approx(0.25)
     new, norm, event = propose_step(ctrl, theta, push, LearnerConfig(learning_rate=1.0, guard="reject"))
-    assert event == 2 and norm == 0 and np.array_equal(new, theta)
+    assert event is GuardEvent.REJECTED and norm == 0 and np.array_equal(new, theta)
     new, norm, event = propose_step(ctrl, theta, push, LearnerConfig(learning_rate=1.0, guard="off"))
-    assert event == 0 and ctrl.spectral_radius(new) >= 1
+    assert event is GuardEvent.NONE and ctrl.spectral_radius(new) >= 1
+    assert [int(e) for e in GuardEvent] == [0, 1, 2]  # the values History.guard stores
 
 
-def test_learner_config_errors_name_the_key():
-    with pytest.raises(ValueError, match="learner.alpha"):
-        LearnerConfig(alpha=-1)
-    with pytest.raises(ValueError, match="learner.baseline"):
-        LearnerConfig(baseline="sometimes")
+@pytest.mark.parametrize("field, value, message", [
+    ("alpha", -1, "alpha must be finite and >= 0, got -1"),
+    ("alpha", np.inf, "alpha must be finite and >= 0, got inf"),
+    ("learning_rate", np.nan, "learning_rate must be finite and > 0, got nan"),
+    ("max_step", np.inf, "max_step must be finite"),
+    ("guard_margin", np.nan, "guard_margin must be finite"),
+    ("line_search_scales", (0.5, np.inf), "line_search_scales must be"),
+    ("line_search_scales", (), "line_search_scales must be"),
+    ("baseline", "sometimes", "baseline must be one of"),
+    ("horizon", 10.0, "horizon must be an int"),
+    ("updates", True, "updates must be an int"),
+    ("alpha", True, "alpha must be finite"),
+])
+def test_learner_config_errors_name_the_field(field, value, message):
+    with pytest.raises(ValueError) as info:
+        LearnerConfig(**{field: value})
+    # the message starts with the bare field name: the caller prefixes the config path
+    assert str(info.value).startswith(message)
+
+
+def test_learner_config_keeps_valid_values():
+    cfg = LearnerConfig(alpha=0, line_search_scales=[1, 2], horizon=np.int64(7))
+    assert cfg.line_search_scales == (1.0, 2.0) and cfg.alpha == 0 and cfg.horizon == 7
+
+
+# --- history --------------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def history(setup):
+    plant, theta0 = setup
+    cfg = small_cfg(updates=2)
+    return train(plant, SumController((10, 10), 2.0), theta0, [0.5, 0.05], cfg, root_seed=5, seed_indices=[0, 1, 2])
+
+
+def test_history_shapes_and_field_order(history):
+    names = ["theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged", "lam",
+             "grad_norm", "cond", "rank", "step_norm", "guard", "step_scale", "method", "seed_index"]
+    arrays = history.arrays()
+    assert list(arrays) == names
+    assert history.n_runs == 3 and history.n_updates == 2
+    assert arrays["theta"].shape == (3, 3, 38) and arrays["eval_failed"].dtype == bool
+    assert arrays["guard"].shape == (3, 2) and arrays["guard"].dtype.kind == "i"
+    np.testing.assert_array_equal(history.seed_index, [0, 1, 2])
+    with pytest.raises(AttributeError):
+        history.theta = None  # frozen
+
+
+def test_history_from_arrays_round_trips_and_rejects_bad_keys(history, tmp_path):
+    np.savez(tmp_path / "h.npz", **history.arrays())
+    with np.load(tmp_path / "h.npz") as f:
+        back = History.from_arrays(f)
+    for key, value in history.arrays().items():
+        np.testing.assert_array_equal(getattr(back, key), value)
+    arrays = history.arrays()
+    del arrays["step_scale"]
+    with pytest.raises(ValueError, match="step_scale"):
+        History.from_arrays(arrays)
+    with pytest.raises(ValueError, match="reward_by_accident"):
+        History.from_arrays({**history.arrays(), "reward_by_accident": np.zeros(3)})
+    with pytest.raises(ValueError, match="lam"):
+        History.from_arrays({**history.arrays(), "lam": history.lam[:, :1]})
+
+
+def test_history_concatenate_equals_one_process_train(setup, history):
+    plant, theta0 = setup
+    cfg = small_cfg(updates=2)
+    parts = [train(plant, SumController((10, 10), 2.0), theta0, [0.5, 0.05], cfg, root_seed=5, seed_indices=s)
+             for s in ([0], [1, 2])]
+    joined = History.concatenate(parts)
+    for key, value in history.arrays().items():
+        np.testing.assert_array_equal(getattr(joined, key), value)
+    with pytest.raises(ValueError, match="parts"):
+        History.concatenate([])
+
+
+def test_evaluate_is_a_noise_free_rollout(setup):
+    plant, theta0 = setup
+    ctrl = SumController((10, 10), 2.0)
+    starts = np.array([[0.5, 0.05], [0.2, -0.05]])
+    ep = evaluate(plant, ctrl, np.tile(theta0, (2, 1)), starts, 80)
+    ref = rollout(plant.batch(2), ctrl, np.tile(theta0, (2, 1)), starts, 80)
+    np.testing.assert_array_equal(ep.u, ref.u)  # sigma is ignored: no exploration noise
+    np.testing.assert_array_equal(ep.noise, 0.0)
+
+
+# --- named random streams -------------------------------------------------------------------------
+
+
+def test_streams_same_seed_and_purpose_give_the_same_numbers():
+    for purpose, index in (("learning", 3), ("demonstration", None), ("evaluation", None),
+                           ("imitation_check", None)):
+        a = streams.generator(11, purpose, index).random(20)
+        b = streams.generator(11, purpose, index).random(20)
+        np.testing.assert_array_equal(a, b)
+        assert not np.array_equal(a, streams.generator(12, purpose, index).random(20))
+
+
+def test_streams_of_different_purposes_differ():
+    draws = [streams.generator(0, p, 0 if p == "learning" else None).random(20) for p in streams.PURPOSES]
+    draws.append(streams.generator(0, "learning", 1).random(20))
+    for i in range(len(draws)):
+        for j in range(i):
+            assert not np.array_equal(draws[i], draws[j])
+
+
+@pytest.mark.parametrize("purpose, key", [("demonstration", 0xDE30), ("evaluation", 0xE7A1),
+                                          ("imitation_check", 0x1417)])
+def test_streams_keep_the_historical_spawn_keys(purpose, key):
+    expected = np.random.default_rng(np.random.SeedSequence(4, spawn_key=(key,))).random(10)
+    np.testing.assert_array_equal(streams.generator(4, purpose).random(10), expected)
+
+
+@pytest.mark.parametrize("index", [0, 1, 7, 5142])
+def test_learning_stream_is_the_seed_sequence_of_the_run(index):
+    ss = np.random.SeedSequence(9, spawn_key=(index,))
+    assert streams.sequence(9, "learning", index).generate_state(4).tolist() == ss.generate_state(4).tolist()
+    np.testing.assert_array_equal(streams.generator(9, "learning", index).random(5),
+                                  np.random.default_rng(ss).random(5))
+    # seed_streams: the three children of that sequence, in the order explore, sensor, search
+    gens = seed_streams(9, index)
+    for name, child in zip(("explore", "sensor", "search"), ss.spawn(3)):
+        np.testing.assert_array_equal(gens[name].random(5), np.random.default_rng(child).random(5))
+
+
+@pytest.mark.parametrize("args, name", [
+    ((0, "warmup"), "purpose"),
+    ((0, "learning"), "index"),
+    ((0, "learning", -1), "index"),
+    ((0, "learning", 1.0), "index"),
+    ((0, "demonstration", 0), "index"),
+    ((None, "evaluation"), "root_seed"),
+    ((-3, "evaluation"), "root_seed"),
+    ((True, "evaluation"), "root_seed"),
+])
+def test_streams_reject_bad_arguments(args, name):
+    with pytest.raises(ValueError, match=name):
+        streams.sequence(*args)
+    with pytest.raises(ValueError, match=name):
+        streams.generator(*args)

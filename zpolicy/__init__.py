@@ -5,7 +5,7 @@ Algorithm by a Regularisation Term to Stabilize Learning of Control Structures".
 It knows nothing about DVC or Hydra.
 """
 
-from . import estimators, exploration
+from . import estimators, exploration, streams
 from .controllers import SumController
 from .imitation import ImitationResult, UnstableImitationWarning, fit_zpolicy
 from .policy import BatchedFilter, ZPolicy, ba_to_theta, theta_to_ba
@@ -21,5 +21,6 @@ __all__ = [
     "ba_to_theta",
     "estimators",
     "exploration",
+    "streams",
 ]
 __version__ = "0.1.0"

@@ -1,12 +1,22 @@
-"""Sample controllers that produce the single demonstration of an experiment."""
+"""The demonstrators that produce the single demonstration of an experiment.
+
+Cart-pole: two PD sample controllers run as FIR z-policies (section V-A).
+Ball interception: a simulated human teleoperator (section V-B, Fig. 4).
+"""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .controllers import SumController
 
-__all__ = ["pd_sample_controllers"]
+if TYPE_CHECKING:
+    from .plants.ball_interception import BallInterception
+
+__all__ = ["pd_sample_controllers", "Demonstration", "teleoperator_demo"]
 
 
 def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float, kangle_dot: float):
@@ -33,3 +43,132 @@ def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float, ka
 
     theta = np.array(law(kx, kx_dot) + law(kangle, kangle_dot), dtype=float)
     return SumController((2, 2), 0.0), theta
+
+
+@dataclass(frozen=True)
+class Demonstration:
+    """One teleoperated trial, per control step t = 0 .. T-1 (T = steps taken).
+
+    Attributes
+    ----------
+    e : ndarray, shape (T,)
+        Estimated ball distance the operator (and a policy) saw at step t, m.
+    u : ndarray, shape (T,)
+        Commanded speed at step t, m/s.
+    rewards : ndarray, shape (T,)
+    robot_speed, ball_distance : ndarray, shape (T,)
+        Measured after step t (true distance d).
+    captured, failed : bool
+    capture_step : int
+        Index of the capture step, -1 if none.
+    control_period : float
+    """
+
+    e: np.ndarray
+    u: np.ndarray
+    rewards: np.ndarray
+    robot_speed: np.ndarray
+    ball_distance: np.ndarray
+    captured: bool
+    failed: bool
+    capture_step: int
+    control_period: float
+
+    @property
+    def capture_time(self) -> float:
+        """Time from the start to the end of the capture step, s (NaN if not captured)."""
+        return (self.capture_step + 1) * self.control_period if self.captured else float("nan")
+
+    @property
+    def total_reward(self) -> float:
+        """Return of the trial (sum of the rewards)."""
+        return float(self.rewards.sum())
+
+
+def teleoperator_demo(plant: BallInterception, rng: np.random.Generator, *, start_distance: float,
+                      cruise_speed: float = 0.45, creep_speed: float = 0.1, brake_gain: float = 0.45,
+                      hand_rate: float = 0.4, reaction_delay: float = 0.3, jitter_std: float = 0.03,
+                      jitter_time: float = 0.2, max_time: float = 15.0) -> Demonstration:
+    """A human driving the robot to the ball by joystick, from the noisy distance estimate (V-B, Fig. 4).
+
+    The operator sees e(t - delay) and wants v(t) = min(cruise, creep + brake_gain
+    * max(e(t - delay), 0)) (0 before the first reaction); the hand moves the stick
+    towards v at most ``hand_rate`` m/s per second, and trembles:
+    u(t) = clip(h(t) + j(t), 0, max_speed) with j an AR(1) jitter of standard
+    deviation ``jitter_std`` and correlation time ``jitter_time``. So the robot
+    accelerates, cruises and slows down near the ball.
+
+    Parameters
+    ----------
+    plant : BallInterception
+        Run here on a batch of 1, with its sensor noise.
+    rng : numpy.random.Generator
+        Sensor noise first, then the jitter.
+    start_distance : float
+        Ball distance d at the start (the ball at rest straight ahead), m, >= 0;
+        the experiment's training start (2 m in V-B).
+    cruise_speed, creep_speed : float
+        m/s; the creep speed is the wanted speed at d = 0.
+    brake_gain : float
+        1/s, slope of the wanted speed over distance in the slow-down zone.
+    hand_rate : float
+        m/s^2, largest rate of change of the stick.
+    reaction_delay : float
+        s, rounded to whole control steps.
+    jitter_std, jitter_time : float
+        m/s and s.
+    max_time : float
+        s; the trial stops earlier when the episode ends.
+
+    Returns
+    -------
+    Demonstration
+
+    Raises
+    ------
+    TypeError
+        If ``rng`` is not a ``numpy.random.Generator``.
+    ValueError
+        For an argument out of range (naming it), or a start the plant rejects.
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    is_number = isinstance(start_distance, (int, float, np.integer, np.floating))
+    is_number = is_number and not isinstance(start_distance, bool)
+    if not (is_number and np.isfinite(start_distance) and start_distance >= 0):
+        raise ValueError(f"start_distance must be finite and >= 0, got {start_distance!r}")
+    args = {"cruise_speed": cruise_speed, "creep_speed": creep_speed, "brake_gain": brake_gain,
+            "hand_rate": hand_rate, "jitter_time": jitter_time, "max_time": max_time}
+    for name, v in args.items():
+        if not (np.isfinite(v) and v > 0):
+            raise ValueError(f"{name} must be finite and > 0, got {v}")
+    for name, v in (("reaction_delay", reaction_delay), ("jitter_std", jitter_std)):
+        if not (np.isfinite(v) and v >= 0):
+            raise ValueError(f"{name} must be finite and >= 0, got {v}")
+    dt = plant.control_period
+    d0 = float(start_distance)
+    horizon = max(1, int(round(max_time / dt)))
+    delay = int(round(reaction_delay / dt))
+    noise = plant.sample_sensor_noise(rng, 1, horizon)
+    decay = np.exp(-dt / jitter_time)
+    kicks = rng.standard_normal(horizon) * jitter_std * np.sqrt(1.0 - decay**2)
+    batch = plant.batch(1)
+    batch.reset([[d0]])
+    e_rec, u_rec, r_rec, v_rec, d_rec = (np.zeros(horizon) for _ in range(5))
+    hand, jitter = 0.0, jitter_std * rng.standard_normal()
+    out = batch.outcome()
+    t = -1
+    for t in range(horizon):
+        e_rec[t] = batch.controller_inputs(None if noise is None else noise[:, t])[0, 0]
+        want = 0.0 if t < delay else min(cruise_speed, creep_speed + brake_gain * max(e_rec[t - delay], 0.0))
+        hand += np.clip(want - hand, -hand_rate * dt, hand_rate * dt)
+        jitter = decay * jitter + kicks[t]
+        u_rec[t] = np.clip(hand + jitter, 0.0, plant.params.max_speed)
+        batch.apply(u_rec[t : t + 1])
+        out = batch.outcome()
+        r_rec[t], v_rec[t], d_rec[t] = out.reward[0], out.robot_speed[0], out.ball_distance[0]
+        if out.done[0]:
+            break
+    n = t + 1
+    return Demonstration(e_rec[:n], u_rec[:n], r_rec[:n], v_rec[:n], d_rec[:n], bool(out.captured[0]),
+                         bool(out.failed[0]), int(batch.capture_step[0]), dt)

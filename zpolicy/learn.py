@@ -3,122 +3,177 @@
 Several independent learning experiments (seeds) run in lockstep: every round
 puts all exploring trials and one noise-free evaluation episode of every seed
 into one plant batch. Each seed has its own random streams, derived from the
-root seed and the seed's index with ``numpy.random.SeedSequence``, so adding
-seeds or splitting them over processes never changes a seed's numbers.
+root seed and the seed's index (:mod:`zpolicy.streams`, purpose ``"learning"``),
+so adding seeds or splitting them over processes never changes a seed's numbers.
 """
 
 from __future__ import annotations
 
 import concurrent.futures as cf
+import enum
 import multiprocessing as mp
-from dataclasses import dataclass
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
 
 import numpy as np
 
+from . import streams as _streams
 from .controllers import SumController
-from .estimators import BASELINES, REGULARISERS, enac, reinforce
+from .estimators import enac, reinforce
+from .learner_config import LearnerConfig
 from .rollout import rollout
 
-__all__ = ["LearnerConfig", "seed_streams", "propose_step", "train", "train_parallel", "evaluate"]
+# LearnerConfig lives in its own module (the settings, validated once) and is part of this API.
+__all__ = ["LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams", "propose_step", "train",
+           "train_parallel"]
 
-STEP_RULES = ("fixed", "line_search")
-STEP_SIZES = ("fixed", "kl")
-GUARDS = ("off", "shrink", "reject")
-ESTIMATORS = ("enac", "reinforce")
+# History fields recorded per round (U+1 of them); the others are per update (U).
+_ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged")
+
+
+class GuardEvent(enum.IntEnum):
+    """What the stability guard of :func:`propose_step` did to a step (``History.guard`` holds the values)."""
+
+    NONE = 0  # the step kept its poles inside the margin, or the guard is off
+    SHRUNK = 1  # the step was halved until its poles were inside the margin
+    REJECTED = 2  # no halving helped (or ``guard="reject"``): the step was dropped
 
 
 @dataclass(frozen=True)
-class LearnerConfig:
-    """Settings of the improvement loop (every field is a config key, see conf/learner/).
+class Estimate:
+    """One update's gradient estimate and its diagnostics (see :class:`zpolicy.estimators.ENACResult`).
 
     Attributes
     ----------
-    trials_per_update : int
-        Exploring trials per update (the paper: ceil(1.5 n)).
-    updates : int
-        Parameter updates.
-    horizon : int
-        Control steps per episode.
-    estimator : {"enac", "reinforce"}
-    baseline : {"constant", "time-variant"}
-        eNAC Listing 1 or 2.
-    alpha : float
-        Regularisation strength (eq. 65); 0 is unregularised.
-    regulariser : {"paper", "fixed", "trace", "pinv"}
-    step_rule : {"fixed", "line_search"}
-        ``fixed``: theta += learning_rate * g. ``line_search``: the paper's three
-        gradients: steps ``learning_rate * c * g`` for each c in ``line_search_scales``
-        are each tried on ``line_search_trials`` exploring rollouts and the one
-        with the best mean return is kept.
-    learning_rate : float
-    step_size : {"fixed", "kl"}
-        ``fixed``: the step is ``learning_rate * g``. ``kl``: the step along the
-        natural gradient w has the length that changes the policy by a KL divergence
-        of ``learning_rate`` per trial (to second order, 1/2 d^T (F/N) d = learning_rate),
-        the usual natural actor-critic step rule; it does not depend on how theta is scaled.
-    max_step : float
-        Cap on |learning_rate * g| per update (0: no cap); line-search scales apply after it.
-    guard : {"off", "shrink", "reject"}
-        Stability guard: an update that would put a pole at radius >= 1 - guard_margin
-        is halved up to ``guard_halvings`` times (``shrink``) or dropped (``reject``).
-    guard_margin : float
-    guard_halvings : int
-    line_search_scales : tuple of float
-    line_search_trials : int
+    gradient : ndarray, shape (n_params,)
+    lam : float
+        Regularisation weight (0 for REINFORCE).
+    cond : float
+        Condition number of the unregularised Fisher estimate (NaN for REINFORCE).
+    rank : int
+        Its numerical rank (-1 for REINFORCE).
+    fisher_quadratic : float
+        w^T F w / n_trials (NaN for REINFORCE), used by ``step_size="kl"``.
+    method : str
+        How eNAC solved (``"listing"``, ``"lstsq"``, ``"ridge-lstsq"``) or ``"reinforce"``.
     """
 
-    trials_per_update: int = 29
-    updates: int = 200
-    horizon: int = 500
-    estimator: str = "enac"
-    baseline: str = "constant"
-    alpha: float = 0.01
-    regulariser: str = "paper"
-    step_rule: str = "fixed"
-    learning_rate: float = 0.005
-    step_size: str = "fixed"
-    max_step: float = 0.0
-    guard: str = "off"
-    guard_margin: float = 0.0
-    guard_halvings: int = 4
-    line_search_scales: tuple = (0.5, 1.0, 2.0)
-    line_search_trials: int = 4
+    gradient: np.ndarray
+    lam: float
+    cond: float
+    rank: int
+    fisher_quadratic: float
+    method: str
 
-    def __post_init__(self):
-        def need(ok, name, what):
-            if not ok:
-                raise ValueError(f"learner.{name} must be {what}, got {getattr(self, name)!r}")
 
-        for name in ("trials_per_update", "updates", "horizon", "guard_halvings", "line_search_trials"):
-            value = getattr(self, name)
-            need(isinstance(value, (int, np.integer)) and not isinstance(value, bool), name, "an int")
-        need(self.trials_per_update >= 2, "trials_per_update", ">= 2")
-        need(self.updates >= 0, "updates", ">= 0")
-        need(self.horizon >= 1, "horizon", ">= 1")
-        need(self.estimator in ESTIMATORS, "estimator", f"one of {ESTIMATORS}")
-        need(self.baseline in BASELINES, "baseline", f"one of {BASELINES}")
-        need(self.alpha >= 0, "alpha", ">= 0")
-        need(self.regulariser in REGULARISERS, "regulariser", f"one of {REGULARISERS}")
-        need(self.step_rule in STEP_RULES, "step_rule", f"one of {STEP_RULES}")
-        need(self.learning_rate > 0, "learning_rate", "> 0")
-        need(self.step_size in STEP_SIZES, "step_size", f"one of {STEP_SIZES}")
-        need(not (self.step_size == "kl" and self.estimator != "enac"), "step_size", "'fixed' with reinforce")
-        need(self.max_step >= 0, "max_step", ">= 0")
-        need(self.guard in GUARDS, "guard", f"one of {GUARDS}")
-        need(0 <= self.guard_margin < 1, "guard_margin", "in [0, 1)")
-        need(self.guard_halvings >= 0, "guard_halvings", ">= 0")
-        need(len(self.line_search_scales) >= 1 and all(c > 0 for c in self.line_search_scales),
-             "line_search_scales", "a non-empty list of positive numbers")
-        need(self.line_search_trials >= 1, "line_search_trials", ">= 1")
-        object.__setattr__(self, "line_search_scales", tuple(float(c) for c in self.line_search_scales))
+@dataclass(frozen=True)
+class History:
+    """The record of S learning runs (seeds) of U updates each, as :func:`train` returns it.
+
+    Round k = 0 .. U evaluates theta_k; updates k = 0 .. U-1 go from theta_k to theta_(k+1).
+
+    Attributes
+    ----------
+    theta : ndarray, shape (S, U+1, n_params)
+        Parameters of each round.
+    trial_reward : ndarray, shape (S, U+1)
+        Mean return of the round's exploring trials.
+    eval_reward : ndarray, shape (S, U+1)
+        Return of the round's noise-free evaluation episode.
+    trial_failures : ndarray of int, shape (S, U+1)
+        Exploring trials that failed.
+    eval_failed : ndarray of bool, shape (S, U+1)
+        The evaluation episode failed.
+    diverged : ndarray of int, shape (S, U+1)
+        Diverged episodes among the round's trials and evaluation.
+    lam, grad_norm, cond : ndarray, shape (S, U)
+        Regularisation weight, gradient norm and condition number (see :class:`Estimate`).
+    rank : ndarray of int, shape (S, U)
+    step_norm : ndarray, shape (S, U)
+        Length of the step taken, after cap, line-search scale and guard.
+    guard : ndarray of int, shape (S, U)
+        :class:`GuardEvent` values (0 none, 1 shrunk, 2 rejected).
+    step_scale : ndarray, shape (S, U)
+        Line-search scale kept (1 without line search).
+    method : ndarray of str, shape (S, U)
+        The estimator's method (see :class:`Estimate`).
+    seed_index : ndarray of int, shape (S,)
+        The run's index in the learning streams (:func:`seed_streams`).
+    """
+
+    theta: np.ndarray
+    trial_reward: np.ndarray
+    eval_reward: np.ndarray
+    trial_failures: np.ndarray
+    eval_failed: np.ndarray
+    diverged: np.ndarray
+    lam: np.ndarray
+    grad_norm: np.ndarray
+    cond: np.ndarray
+    rank: np.ndarray
+    step_norm: np.ndarray
+    guard: np.ndarray
+    step_scale: np.ndarray
+    method: np.ndarray
+    seed_index: np.ndarray
+
+    @property
+    def n_runs(self) -> int:
+        """S, the number of learning runs."""
+        return int(self.seed_index.shape[0])
+
+    @property
+    def n_updates(self) -> int:
+        """U, the number of updates per run."""
+        return int(self.lam.shape[1])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Field name -> array, in field order (the order files are written in)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)}
+
+    @classmethod
+    def from_arrays(cls, arrays: Mapping) -> "History":
+        """The history from a mapping of field name -> array (e.g. a loaded ``.npz``).
+
+        Raises
+        ------
+        ValueError
+            If a field is missing, a key is not a field, or the arrays' shapes disagree.
+        """
+        names = [f.name for f in fields(cls)]
+        missing = [n for n in names if n not in arrays]
+        unexpected = sorted(str(k) for k in arrays if k not in names)
+        if missing:
+            raise ValueError(f"arrays lack the history field(s) {missing}")
+        if unexpected:
+            raise ValueError(f"arrays have unexpected key(s) {unexpected}; the fields are {names}")
+        out = {n: np.asarray(arrays[n]) for n in names}
+        if out["seed_index"].ndim != 1 or out["theta"].ndim != 3:
+            raise ValueError(f"history fields seed_index and theta must be 1-d and 3-d, got shapes "
+                             f"{out['seed_index'].shape} and {out['theta'].shape}")
+        S, U = out["seed_index"].shape[0], out["theta"].shape[1] - 1
+        for n, a in out.items():
+            want = (S,) if n == "seed_index" else (S, U + 1) if n in _ROUND_FIELDS else (S, U)
+            if a.shape[:2] != want or a.ndim != len(want) + (n == "theta"):
+                raise ValueError(f"history field {n} has shape {a.shape}, expected {want}"
+                                 f"{' + (n_params,)' if n == 'theta' else ''} for {S} runs of {U} updates")
+        return cls(**out)
+
+    @classmethod
+    def concatenate(cls, parts) -> "History":
+        """Histories of disjoint runs (same updates) joined along the run axis, in the given order."""
+        parts = list(parts)
+        if not parts:
+            raise ValueError("parts must hold at least one History")
+        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts], axis=0) for f in fields(cls)})
 
 
 def seed_streams(root_seed: int, seed_index: int) -> dict:
-    """Independent generators of one learning experiment: exploration, sensor, line search."""
-    if root_seed is None or seed_index is None:
-        raise ValueError("root_seed and seed_index must be given")
-    ss = np.random.SeedSequence(int(root_seed), spawn_key=(int(seed_index),))
-    explore, sensor, search = ss.spawn(3)
+    """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``.
+
+    The three children of ``streams.sequence(root_seed, "learning", seed_index)``.
+    """
+    explore, sensor, search = _streams.sequence(root_seed, "learning", seed_index).spawn(3)
     return {
         "explore": np.random.default_rng(explore),
         "sensor": np.random.default_rng(sensor),
@@ -134,8 +189,7 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
     -------
     new_theta : ndarray
     step_norm : float
-    guard_event : int
-        0 no guard action, 1 the step was shrunk, 2 the step was rejected.
+    guard_event : GuardEvent
     """
     gradient = np.asarray(gradient, float)
     if cfg.step_size == "kl":
@@ -149,44 +203,36 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
     if cfg.max_step > 0 and norm > cfg.max_step:
         step *= cfg.max_step / norm
     step = step * scale  # line-search candidates scale the capped step
-    event = 0
+    event = GuardEvent.NONE
     if cfg.guard != "off":
         limit = 1.0 - cfg.guard_margin
         if controller.spectral_radius(theta + step) >= limit:
-            event = 2
+            event = GuardEvent.REJECTED
             if cfg.guard == "shrink":
                 for _ in range(cfg.guard_halvings):
                     step = step / 2
                     if controller.spectral_radius(theta + step) < limit:
-                        event = 1
+                        event = GuardEvent.SHRUNK
                         break
-            if event == 2:
+            if event == GuardEvent.REJECTED:
                 step = np.zeros_like(step)
     return theta + step, float(np.linalg.norm(step)), event
 
 
-def _estimate(cfg: LearnerConfig, dlogpi, rewards):
+def _estimate(cfg: LearnerConfig, dlogpi, rewards) -> Estimate:
     if cfg.estimator == "reinforce":
         res = reinforce(dlogpi, rewards)
-        return res.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce"
+        return Estimate(res.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce")
     res = enac(dlogpi, rewards, baseline=cfg.baseline, alpha=cfg.alpha, regulariser=cfg.regulariser)
-    return res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method
+    return Estimate(res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method)
 
 
 def _tile(a, reps):
     return np.repeat(np.asarray(a, float)[None], reps, axis=0)
 
 
-def evaluate(plant, controller: SumController, thetas, starts, horizon: int, nthread: int = 1,
-             sensor_noise=None, record_state: bool = False):
-    """Noise-free episodes of every (theta, start) pair given row by row, in one batch."""
-    thetas = np.atleast_2d(np.asarray(thetas, float))
-    batch = plant.batch(thetas.shape[0], nthread=nthread)
-    return rollout(batch, controller, thetas, starts, horizon, None, sensor_noise, record_state)
-
-
 def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, root_seed: int,
-          seed_indices, nthread: int = 1, progress: bool = False, position: int = 0) -> dict:
+          seed_indices, nthread: int = 1, progress: bool = False, position: int = 0) -> History:
     """Run independent learning experiments in lockstep.
 
     Parameters
@@ -205,15 +251,13 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         Threads of the MuJoCo batch.
     progress : bool
         Show a progress bar.
+    position : int
+        Line of the progress bar (one per worker process).
 
     Returns
     -------
-    dict of ndarray
-        Keyed by history field, each with leading axis (n_seeds, ...):
-        ``theta`` (S, U+1, d), ``trial_reward`` (S, U+1) mean return of the round's
-        exploring trials, ``eval_reward`` (S, U+1) noise-free return, ``trial_failures``
-        (S, U+1), ``eval_failed`` (S, U+1), ``diverged`` (S, U+1), ``lam``, ``grad_norm``,
-        ``cond``, ``rank``, ``step_norm``, ``guard`` (S, U), ``step_scale`` (S, U).
+    History
+        One row per entry of ``seed_indices``, in that order.
     """
     seed_indices = [int(s) for s in seed_indices]
     if not seed_indices:
@@ -285,12 +329,12 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
                 continue
             dlogpi = controller.scores(thetas[i], ep.e[trials], ep.noise[trials], ep.applied[trials],
                                        ep.alive[trials])
-            g, lam, cond, rank, quad, method = _estimate(cfg, dlogpi, ep.rewards[trials])
-            hist["method"][i, k] = method
-            grads.append(g)
-            quads.append(quad)
-            hist["lam"][i, k], hist["cond"][i, k], hist["rank"][i, k] = lam, cond, rank
-            hist["grad_norm"][i, k] = float(np.linalg.norm(g))
+            est = _estimate(cfg, dlogpi, ep.rewards[trials])
+            hist["method"][i, k] = est.method
+            grads.append(est.gradient)
+            quads.append(est.fisher_quadratic)
+            hist["lam"][i, k], hist["cond"][i, k], hist["rank"][i, k] = est.lam, est.cond, est.rank
+            hist["grad_norm"][i, k] = float(np.linalg.norm(est.gradient))
         if k == U:
             break
         scales = np.ones(S)
@@ -301,7 +345,7 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
             hist["step_norm"][i, k], hist["guard"][i, k], hist["step_scale"][i, k] = norm, event, scales[i]
             thetas[i] = new
     hist["seed_index"] = np.asarray(seed_indices)
-    return hist
+    return History(**hist)
 
 
 def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, streams):
@@ -327,7 +371,7 @@ def _worker(args):
 
 
 def train_parallel(plant, controller, theta0, start, cfg: LearnerConfig, root_seed: int, seed_indices,
-                   workers: int = 2, progress: bool = False) -> dict:
+                   workers: int = 2, progress: bool = False) -> History:
     """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
 
     The result equals a single-process :func:`train` of the same seeds, since every
@@ -342,4 +386,4 @@ def train_parallel(plant, controller, theta0, start, cfg: LearnerConfig, root_se
     jobs = [(plant, controller, theta0, start, cfg, root_seed, c, 1, progress, p) for p, c in enumerate(chunks)]
     with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
         parts = list(pool.map(_worker, jobs))
-    return {key: np.concatenate([p[key] for p in parts], axis=0) for key in parts[0]}
+    return History.concatenate(parts)

@@ -2,7 +2,8 @@
 
 All trials advance together (one ``mujoco.batch.Batch`` call per control step,
 one vectorised z-policy state-machine update), finished episodes are masked,
-and the engine records what the estimators need.
+and the engine records what the estimators need. :func:`evaluate` runs
+noise-free episodes on a batch it makes for them.
 """
 
 from __future__ import annotations
@@ -13,7 +14,7 @@ import numpy as np
 
 from .controllers import SumController
 
-__all__ = ["Episodes", "rollout"]
+__all__ = ["Episodes", "rollout", "evaluate"]
 
 
 @dataclass(frozen=True)
@@ -160,3 +161,32 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
     extra = {"states": states} if record_state else {}
     return Episodes(e_rec, noise_rec, applied_rec, u_rec, rewards, alive, end_step, failed, diverged,
                     final_state, extra)
+
+
+def evaluate(plant, controller: SumController, thetas, starts, horizon: int, nthread: int = 1,
+             sensor_noise=None, record_state: bool = False) -> Episodes:
+    """Noise-free episodes (no exploration) of every (theta, start) pair given row by row, in one batch.
+
+    Parameters
+    ----------
+    plant : Plant
+        Makes the batch of N = ``len(thetas)`` simulations.
+    controller : SumController
+    thetas : array_like, shape (N, n_params) or (n_params,)
+        One row per episode; a single vector is one episode.
+    starts : array_like, shape (N, ...)
+        Start state of each episode, in the plant's layout.
+    horizon : int
+    nthread : int
+        Threads of the MuJoCo batch.
+    sensor_noise : array_like, shape (N, horizon, n_inputs), optional
+    record_state : bool
+        See :func:`rollout`.
+
+    Returns
+    -------
+    Episodes
+    """
+    thetas = np.atleast_2d(np.asarray(thetas, float))
+    batch = plant.batch(thetas.shape[0], nthread=nthread)
+    return rollout(batch, controller, thetas, starts, horizon, None, sensor_noise, record_state)

@@ -3,9 +3,10 @@
 defaults:
   - /plant@plant: ball_interception
   - /policy@policy: robot
-  - /learner@learner: robot
+  - /learner@learners.enac: robot
+  - _self_
 
-demo:                     # the scripted teleoperator (zpolicy.plants.ball_interception.teleoperator_demo)
+demo:                     # the scripted teleoperator (zpolicy.demonstrators.teleoperator_demo)
   cruise_speed: 0.45      # m/s the operator wants far from the ball
   creep_speed: 0.1        # m/s wanted at contact
   brake_gain: 0.45        # 1/s, wanted speed = creep + brake_gain * distance (up to cruise)
@@ -16,10 +17,10 @@ demo:                     # the scripted teleoperator (zpolicy.plants.ball_inter
   max_time: 15.0          # s, the demonstration stops here if the ball was not captured
 imitate:
   ridge: 0.0
+  horizon: 300            # steps of the imitation's closed-loop check (10 s at 30 Hz)
 train:
   runs: 10                # seeds (the paper had one run)
-  start: [2.0]            # ball distance at the start, m (bumper to ball surface)
-  variants:
-    enac: {}
+  start: [2.0]            # ball distance at the start, m (bumper to ball surface); also the demonstration's
 evaluate:
   trials: 20              # noise-seeded evaluation episodes per run, before and after learning
+  horizon: 300            # steps per evaluation episode

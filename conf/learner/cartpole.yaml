@@ -1,4 +1,4 @@
-# Fields of zpolicy.learn.LearnerConfig.
+# Fields of zpolicy.learn.LearnerConfig (its docstring explains each); every one must be set.
 trials_per_update: 29     # ceil(1.5 * 19)
 updates: 200
 horizon: 500              # 10 s at 50 Hz

@@ -1,4 +1,4 @@
-# Fields of zpolicy.learn.LearnerConfig.
+# Fields of zpolicy.learn.LearnerConfig (its docstring explains each); every one must be set.
 trials_per_update: 14     # 2 x 7 parameters
 updates: 5
 horizon: 300              # 10 s at 30 Hz

@@ -1,6 +1,5 @@
 # Omnidirectional robot and size-5 ball; fields of
 # zpolicy.plants.ball_interception.BallInterceptionParams (its docstring has the details).
-kind: ball_interception
 robot_mass: 30.0              # kg
 max_speed: 3.0                # m/s, translational speed limit (the policy's output is clipped to it)
 max_force: 90.0               # N per axis: bounds the acceleration to 3 m/s^2
@@ -29,4 +28,3 @@ final_reward_scale: 10.0      # final reward at capture: -scale * |v_robot - v_b
 lose_distance: 4.0            # m, ball this far from the robot is lost
 max_ball_travel: 1.0          # m, ball pushed this far from where it lay is lost
 divergence_speed: 50.0        # m/s, any faster counts as a diverged simulation
-start_distance: 2.0           # m, default start (the stages use robot.train.start)

@@ -1,5 +1,4 @@
 # Barto, Sutton & Anderson (1983) cart-pole; fields of zpolicy.plants.cartpole.CartPoleParams.
-kind: cartpole
 mass_cart: 1.0
 mass_pole: 0.1
 half_length: 0.5

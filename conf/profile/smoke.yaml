@@ -2,9 +2,11 @@
 # A small, fast version of the whole pipeline, used by CI.
 profile: smoke
 cartpole:
-  learner:
-    updates: 3
-    horizon: 250
+  learners:
+    reg: {updates: 3, horizon: 250}
+    unreg: {updates: 3, horizon: 250}
+  imitate: {horizon: 250}
+  anchor: {horizon: 250}
   train:
     runs: 2
   demo:
@@ -14,8 +16,8 @@ cartpole:
     angles: {low: -0.1, high: 0.1, count: 2}
     horizon: 250
 robot:
-  learner:
-    updates: 2
+  learners:
+    enac: {updates: 2}
   train:
     runs: 2
   evaluate:

@@ -7,14 +7,14 @@
 #     `pinv` ignores alpha, so the 4 alpha=0 jobs and the 4 pinv jobs are one learner;
 #   - with fewer trials than parameters det F = 0, so `paper` (alpha / (det F + 1))
 #     is `fixed` (alpha) at every alpha.
-# Only hydra.* is set here: the job config keeps the same keys (pipeline/config.py).
+# Every job trains the `reg` learner variant, whose keys are swept; besides hydra.* the
+# preset sets only `variant`. The root config installs the callback that refuses to
+# start a sweep in a directory that already holds one.
+variant: reg
 hydra:
   sweep:
     dir: multirun/sweeps/regulariser
   sweeper:
     params:
-      cartpole.learner.regulariser: paper,fixed,trace,pinv
-      cartpole.learner.alpha: 0,1e-4,1e-3,1e-2,1e-1
-  callbacks:
-    fresh_sweep_dir:   # refuse to start in a sweep dir that already holds jobs
-      _target_: pipeline.aggregate.FreshSweepDir
+      cartpole.learners.reg.regulariser: paper,fixed,trace,pinv
+      cartpole.learners.reg.alpha: 0,1e-4,1e-3,1e-2,1e-1

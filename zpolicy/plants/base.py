@@ -1,18 +1,21 @@
-"""The plant protocol that the lockstep rollout engine drives.
+"""The plant protocol that the lockstep rollout engine drives, and the MuJoCo code every plant shares.
 
 A plant is a value (its physical and task parameters) that makes batches: a
 :class:`PlantBatch` holds N simulations stepped together by one
 ``mujoco.batch.Batch``. Per control step the engine asks the batch for the
 controller inputs, applies the control and asks for rewards and terminations.
+:class:`MujocoPlant` and :class:`MujocoBatch` implement the plant-independent
+part of that protocol; :func:`check_params` the usual parameter checks.
 """
 
 from __future__ import annotations
 
+from dataclasses import fields
 from typing import Protocol
 
 import numpy as np
 
-__all__ = ["Plant", "PlantBatch", "StepOutcome"]
+__all__ = ["Plant", "PlantBatch", "StepOutcome", "MujocoPlant", "MujocoBatch", "check_params", "unstable_mask"]
 
 
 class StepOutcome(Protocol):
@@ -75,3 +78,129 @@ def unstable_mask(sim) -> np.ndarray:
                                int(w.mjWARN_BADCTRL)]
     counts = sim.warning[:, _BAD_STATE_WARNINGS, 0]
     return (counts.sum(axis=1) > 0) | (np.asarray(sim.status) != 0)
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
+
+
+def check_params(params, label: str, *, positive=(), nonnegative=(), integers=()) -> None:
+    """The checks every plant's parameter dataclass repeats.
+
+    Every field must be a real number (not a bool) and finite; the fields named in
+    ``positive`` must be > 0, those in ``nonnegative`` >= 0, those in ``integers``
+    integral and >= 1.
+
+    Parameters
+    ----------
+    params : dataclass instance
+    label : str
+        Names the plant in the messages, e.g. ``"cart-pole"``.
+    positive, nonnegative, integers : sequence of str
+        Field names.
+
+    Raises
+    ------
+    ValueError
+        ``"<label> parameter <field> must be ..., got <value>"`` for the first failed check.
+    """
+    for f in fields(params):
+        v = getattr(params, f.name)
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise ValueError(f"{label} parameter {f.name} must be a number, got {v!r}")
+        if not np.isfinite(v):
+            raise ValueError(f"{label} parameter {f.name} must be finite, got {v}")
+    for names, ok, what in ((positive, lambda v: v > 0, "> 0"), (nonnegative, lambda v: v >= 0, ">= 0"),
+                            (integers, lambda v: int(v) == v and v >= 1, "an int >= 1")):
+        for name in names:
+            if not ok(getattr(params, name)):
+                raise ValueError(f"{label} parameter {name} must be {what}, got {getattr(params, name)}")
+
+
+class MujocoPlant:
+    """Base of the MuJoCo plants: a value (its parameters) that compiles a model and makes batches.
+
+    A subclass sets ``params_class`` (a frozen dataclass with a ``control_period``
+    field), ``batch_class`` (a :class:`MujocoBatch` subclass), ``n_inputs`` and the
+    hook ``build_model(params) -> mujoco.MjModel``.
+
+    Parameters
+    ----------
+    params : params_class, optional
+        Default: ``params_class()``.
+
+    Attributes
+    ----------
+    params : params_class
+    model : mujoco.MjModel
+        ``build_model(params)``.
+    """
+
+    params_class: type
+    batch_class: type
+    n_inputs: int
+
+    def __init__(self, params=None):
+        if params is None:
+            params = self.params_class()
+        if not isinstance(params, self.params_class):
+            raise TypeError(f"params must be a {self.params_class.__name__} or None, got {type(params).__name__}")
+        self.params = params
+        self.model = self.build_model(params)
+
+    @staticmethod
+    def build_model(params):
+        """Compile the plant's MJCF with ``params`` written into it."""
+        raise NotImplementedError
+
+    def __reduce__(self):
+        # MjModel does not pickle; rebuilding it from the parameters lets plants go to worker processes.
+        return (type(self), (self.params,))
+
+    @property
+    def control_period(self) -> float:
+        """Seconds between control steps."""
+        return self.params.control_period
+
+    def batch(self, n_sims: int, nthread: int = 1):
+        """A ``batch_class`` of ``n_sims`` simulations stepped on ``nthread`` threads."""
+        return self.batch_class(self, n_sims, nthread)
+
+
+class MujocoBatch:
+    """Base of the plant batches: N simulations of ``plant.model`` in one ``mujoco.batch.Batch``.
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+    n_sims : int
+        Simulations, >= 1.
+    nthread : int
+        Threads of the MuJoCo batch.
+
+    Attributes
+    ----------
+    plant, params, n_sims
+    sim : mujoco.batch.Batch
+    qpos, qvel, ctrl : ndarray, shapes (n_sims, nq), (n_sims, nv), (n_sims, nu)
+        Views bound to the simulations' state and controls (writes go to MuJoCo).
+    """
+
+    n_inputs: int
+
+    def __init__(self, plant: MujocoPlant, n_sims: int, nthread: int = 1):
+        from mujoco import batch as mjbatch
+
+        if not _is_int(n_sims) or n_sims < 1:
+            raise ValueError(f"n_sims must be an int >= 1, got {n_sims!r}")
+        self.plant = plant
+        self.params = plant.params
+        self.n_sims = int(n_sims)
+        self.sim = mjbatch.Batch(plant.model, self.n_sims, nthread=nthread)
+        self.qpos = self.sim.bind("qpos")
+        self.qvel = self.sim.bind("qvel")
+        self.ctrl = self.sim.bind("ctrl")
+
+    def state(self) -> np.ndarray:
+        """Physical state (N, nq + nv): qpos then qvel."""
+        return np.concatenate([self.qpos, self.qvel], axis=1)

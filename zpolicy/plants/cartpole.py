@@ -8,14 +8,13 @@ ends the episode and counts -1 for every remaining step.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from pathlib import Path
 
 import mujoco
 import numpy as np
-from mujoco import batch as mjbatch
 
-from .base import unstable_mask
+from .base import MujocoBatch, MujocoPlant, check_params, unstable_mask
 
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
@@ -70,19 +69,11 @@ class CartPoleParams:
     sensor_noise_angle: float = 0.0
 
     def __post_init__(self):
-        for f in fields(self):
-            v = getattr(self, f.name)
-            if not np.isfinite(v):
-                raise ValueError(f"cart-pole parameter {f.name} must be finite, got {v}")
-        for name in ("mass_cart", "mass_pole", "half_length", "force_max", "control_period", "x_limit",
-                     "angle_limit", "target_x", "target_angle"):
-            if getattr(self, name) <= 0:
-                raise ValueError(f"cart-pole parameter {name} must be > 0, got {getattr(self, name)}")
-        for name in ("cart_damping", "pole_damping", "sensor_noise_x", "sensor_noise_angle", "gravity"):
-            if getattr(self, name) < 0:
-                raise ValueError(f"cart-pole parameter {name} must be >= 0, got {getattr(self, name)}")
-        if int(self.substeps) != self.substeps or self.substeps < 1:
-            raise ValueError(f"substeps must be an int >= 1, got {self.substeps}")
+        check_params(self, "cart-pole",
+                     positive=("mass_cart", "mass_pole", "half_length", "force_max", "control_period", "x_limit",
+                               "angle_limit", "target_x", "target_angle"),
+                     nonnegative=("cart_damping", "pole_damping", "sensor_noise_x", "sensor_noise_angle", "gravity"),
+                     integers=("substeps",))
 
 
 def build_model(params: CartPoleParams) -> mujoco.MjModel:
@@ -132,8 +123,10 @@ def in_target(params: CartPoleParams, positions) -> np.ndarray:
         return (np.abs(positions[:, 0]) <= params.target_x) & (np.abs(positions[:, 1]) <= params.target_angle)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Outcome:
+    """A control step's outcome, arrays of shape (N,), as :class:`zpolicy.plants.base.StepOutcome`."""
+
     reward: np.ndarray
     done: np.ndarray
     fill: np.ndarray
@@ -141,54 +134,10 @@ class Outcome:
     diverged: np.ndarray
 
 
-class CartPole:
-    """The cart-pole plant: a value that makes :class:`CartPoleBatch` es.
-
-    Start states are rows (x, angle) or (x, angle, x_dot, angle_dot).
-    Controller inputs are e = w - y with w = 0 and y = (x, angle): R1 sees the
-    cart position, R2 the pole angle (Fig. 2).
-    """
+class CartPoleBatch(MujocoBatch):
+    """N cart-poles stepped in lockstep by ``mujoco.batch.Batch``; qpos = (x, angle)."""
 
     n_inputs = 2
-
-    def __init__(self, params: CartPoleParams | None = None):
-        self.params = params or CartPoleParams()
-        self.model = build_model(self.params)
-
-    def __reduce__(self):
-        # MjModel is rebuilt from the parameters, so the plant pickles to worker processes.
-        return (CartPole, (self.params,))
-
-    @property
-    def control_period(self) -> float:
-        return self.params.control_period
-
-    def batch(self, n_sims: int, nthread: int = 1) -> "CartPoleBatch":
-        return CartPoleBatch(self, n_sims, nthread)
-
-    def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int):
-        p = self.params
-        if p.sensor_noise_x == 0 and p.sensor_noise_angle == 0:
-            return None
-        scale = np.array([p.sensor_noise_x, p.sensor_noise_angle])
-        return rng.standard_normal((n_trials, horizon, 2)) * scale
-
-
-class CartPoleBatch:
-    """N cart-poles stepped in lockstep by ``mujoco.batch.Batch``."""
-
-    n_inputs = 2
-
-    def __init__(self, plant: CartPole, n_sims: int, nthread: int = 1):
-        if n_sims < 1:
-            raise ValueError(f"n_sims must be >= 1, got {n_sims}")
-        self.plant = plant
-        self.params = plant.params
-        self.n_sims = int(n_sims)
-        self.sim = mjbatch.Batch(plant.model, self.n_sims, nthread=nthread)
-        self.qpos = self.sim.bind("qpos")
-        self.qvel = self.sim.bind("qvel")
-        self.ctrl = self.sim.bind("ctrl")
 
     def reset(self, starts) -> None:
         starts = np.asarray(starts, dtype=float)
@@ -212,9 +161,6 @@ class CartPoleBatch:
         self.ctrl[:, 0] = u
         self.sim.step(nstep=self.params.substeps)
 
-    def state(self) -> np.ndarray:
-        return np.concatenate([self.qpos, self.qvel], axis=1)
-
     def outcome(self) -> Outcome:
         p = self.params
         x = self.qpos[:, 0]
@@ -228,6 +174,32 @@ class CartPoleBatch:
         reward = np.where(target & ~failed, 0.0, -1.0)
         fill = np.full(self.n_sims, -1.0)
         return Outcome(reward, failed, fill, failed, diverged)
+
+
+class CartPole(MujocoPlant):
+    """The cart-pole plant: a value that makes :class:`CartPoleBatch` es.
+
+    Start states are rows (x, angle) or (x, angle, x_dot, angle_dot).
+    Controller inputs are e = w - y with w = 0 and y = (x, angle): R1 sees the
+    cart position, R2 the pole angle (Fig. 2).
+
+    Parameters
+    ----------
+    params : CartPoleParams, optional
+        Default ``CartPoleParams()``.
+    """
+
+    n_inputs = 2
+    params_class = CartPoleParams
+    batch_class = CartPoleBatch
+    build_model = staticmethod(build_model)
+
+    def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int):
+        p = self.params
+        if p.sensor_noise_x == 0 and p.sensor_noise_angle == 0:
+            return None
+        scale = np.array([p.sensor_noise_x, p.sensor_noise_angle])
+        return rng.standard_normal((n_trials, horizon, 2)) * scale
 
 
 def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,151 @@
+"""What every experiment offers the stages: built once from its typed config section.
+
+An experiment is a plant, a controller of z-policies, one or more learners, a
+demonstrator and its start states. The shared steps (imitation of the
+demonstration, its closed-loop check, training a learner) live here; each
+experiment module adds its demonstrator, its evaluations and its figures.
+"""
+
+from __future__ import annotations
+
+import logging
+import warnings
+from functools import cached_property
+
+import numpy as np
+
+from pipeline.config import ConfigError, typed
+from zpolicy import streams
+from zpolicy.imitation import UnstableImitationWarning, fit_zpolicy
+from zpolicy.learn import History, LearnerConfig, train_parallel
+from zpolicy.rollout import evaluate
+
+log = logging.getLogger("zpolicy")
+
+
+class Experiment:
+    """Base class of the experiments in :mod:`pipeline.experiments`.
+
+    Subclasses set ``name``, ``schema`` (the dataclass of their config section,
+    with fields ``plant``, ``policy``, ``learners``, ``demo``, ``imitate``, ``train``
+    and their own) and ``figures`` (the files their ``render`` writes), and
+    implement :meth:`make_plant`, :meth:`demonstrate` and :meth:`render`.
+    """
+
+    name: str = ""
+    schema: type = None
+    figures: tuple = ()
+
+    def __init__(self, cfg, seed: int):
+        self.cfg = cfg
+        self.seed = int(seed)
+
+    @classmethod
+    def parse(cls, node, path: str):
+        """The experiment's config section, typed (see :func:`pipeline.config.typed`)."""
+        return typed(cls.schema, node, path)
+
+    # ------------------------------------------------------------------ objects
+    def make_plant(self):
+        raise NotImplementedError
+
+    @cached_property
+    def plant(self):
+        return self.make_plant()
+
+    @cached_property
+    def controller(self):
+        controller = self.cfg.policy.controller()
+        if controller.n_inputs != self.plant.n_inputs:
+            raise ConfigError(f"{self.name}.policy.degrees has {controller.n_inputs} z-policies but the plant has "
+                              f"{self.plant.n_inputs} controller inputs")
+        return controller
+
+    @property
+    def start(self) -> np.ndarray:
+        """The training start state (one row in the plant's layout)."""
+        return np.asarray(self.cfg.train.start, float)
+
+    def learner(self, variant: str | None = None) -> tuple[str, LearnerConfig]:
+        """``(name, config)`` of the learner ``variant`` (default: the first of ``<exp>.learners``)."""
+        learners = self.cfg.learners
+        name = variant if variant is not None else next(iter(learners))
+        if name not in learners:
+            raise ConfigError(f"variant {name!r} is not one of {self.name}.learners: {', '.join(learners)}")
+        return name, learners[name]
+
+    # ------------------------------------------------------------------- stages
+    def demonstrate(self) -> tuple[dict, dict]:
+        """One demonstration: ``(arrays, summary)``, the contents of demo.npz and demo.json."""
+        raise NotImplementedError
+
+    def imitate(self, demo: dict) -> dict:
+        """Fit one z-policy per controller input to the demonstration (eq. 55-58): initial.json."""
+        ctrl = self.controller
+        for key in ("e", "u_parts", "alive"):
+            if key not in demo:
+                raise ValueError(f"the demonstration has no array {key!r}")
+        if demo["e"].ndim != 2 or demo["e"].shape != demo["u_parts"].shape:
+            raise ValueError(f"demonstration arrays e {demo['e'].shape} and u_parts {demo['u_parts'].shape} "
+                             "must both be (H, k)")
+        alive = demo["alive"].astype(bool)
+        for key in ("e", "u_parts"):
+            if not np.all(np.isfinite(demo[key][alive])):
+                raise ValueError(f"demonstration array {key!r} contains NaN or inf")
+        if demo["e"].shape[1] != ctrl.n_inputs:
+            raise ValueError(f"the demonstration has {demo['e'].shape[1]} parts but {self.name}.policy.degrees "
+                             f"has {ctrl.n_inputs}")
+        parts, thetas = [], []
+        for i, degree in enumerate(ctrl.degrees):
+            with warnings.catch_warnings(record=True) as caught:
+                warnings.simplefilter("always", UnstableImitationWarning)
+                fit = fit_zpolicy(demo["e"][alive, i], demo["u_parts"][alive, i], degree,
+                                  ridge=self.cfg.imitate.ridge)
+            for w in caught:
+                log.warning("warning: z-policy %d: %s", i + 1, w.message)
+            p = fit.policy
+            thetas.append(p.theta)
+            parts.append({
+                "degree": degree, "theta": p.theta, "b": p.b, "a": p.a,
+                "poles": [[z.real, z.imag] for z in p.poles()], "zeros": [[z.real, z.imag] for z in p.zeros()],
+                "rank": fit.rank, "n_params": p.n_params, "n_rows": fit.n_rows,
+                "rms_teacher_forced": fit.rms_teacher_forced, "rms_free_run": fit.rms_free_run,
+                "stable": fit.stable, "spectral_radius": fit.spectral_radius,
+            })
+        return {"theta": np.concatenate(thetas), "policies": parts, "degrees": list(ctrl.degrees)}
+
+    def check_imitation(self, theta) -> tuple[float, bool]:
+        """Return and failure of the imitation's closed loop from the training start (sensor noise seeded)."""
+        horizon = self.cfg.imitate.horizon
+        rng = streams.generator(self.seed, "imitation_check")
+        sensor = self.plant.sample_sensor_noise(rng, 1, horizon)
+        ep = evaluate(self.plant, self.controller, np.asarray(theta)[None], self.start[None], horizon,
+                      sensor_noise=sensor)
+        return float(ep.returns[0]), bool(ep.failed[0])
+
+    def initial(self, demo: dict) -> dict:
+        """initial.json: the imitation and its closed-loop check; refuses an imitation that fails."""
+        result = self.imitate(demo)
+        ret, failed = self.check_imitation(result["theta"])
+        result["imitated_return"] = ret
+        result["imitated_failed"] = failed
+        if failed:
+            raise ValueError(f"the imitated controller fails from the training start {self.cfg.train.start} "
+                             f"(return {ret}); change the demonstration or the policy degrees")
+        return result
+
+    def check_initial(self, initial: dict) -> np.ndarray:
+        """theta_0 of an initial.json, checked against this config's controller."""
+        if list(initial.get("degrees", [])) != list(self.controller.degrees):
+            raise ValueError(f"the imitation was fitted for degrees {initial.get('degrees')}, the config asks for "
+                             f"{list(self.controller.degrees)}; run `dvc repro imitate@{self.name}`")
+        return np.asarray(initial["theta"], float)
+
+    def train(self, variant: str | None, theta0, workers: int, progress: bool) -> History:
+        _, learner = self.learner(variant)
+        return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,
+                              range(self.cfg.train.runs), workers=workers, progress=progress)
+
+    def render(self, inputs, out) -> dict:
+        """Write ``figures`` into ``out`` from the stage outputs in ``inputs``; returns the metrics."""
+        raise NotImplementedError

@@ -1,0 +1,236 @@
+"""The cart-pole experiment (paper V-A, Fig. 2-3): two z-policies on position and angle.
+
+Config section ``cartpole`` (schema :class:`CartPoleConfig`); stages: demonstrate,
+imitate, train (per learner), anchor (full-state LQR), generalise (66 starts),
+render (Figure 3 and ``metrics/cartpole.json``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, List
+
+import numpy as np
+import pandas as pd
+
+from pipeline import figures, metrics
+from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, finite, need
+from pipeline.experiments.base import Experiment
+from zpolicy.demonstrators import pd_sample_controllers
+from zpolicy.learn import LearnerConfig
+from zpolicy.plants.cartpole import CartPole, CartPoleParams, discrete_lqr, in_target, run_state_feedback
+from zpolicy.rollout import evaluate
+
+# Metric and legend names of the paper's two learners; any other learner keeps its own name.
+NAMES = {"reg": "regularised", "unreg": "unregularised"}
+COLOURS = ("tab:blue", "tab:red", "tab:purple", "tab:orange")
+
+
+@dataclass
+class PDGains:
+    """The demonstrator's PD gains: u1 = x * x + x_dot * dx/dt (R1), u2 = angle * angle + angle_dot * dangle/dt."""
+
+    x: float
+    x_dot: float
+    angle: float
+    angle_dot: float
+
+
+@dataclass
+class CartPoleDemo:
+    start: List[float]   # (x m, angle rad) of the single demonstration
+    horizon: int
+    gains: PDGains
+
+    def __post_init__(self):
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
+class AnchorConfig:
+    """Full-state discrete LQR on the linearised plant, an upper reference for eq. 67."""
+
+    q: List[float]
+    r: float
+    horizon: int
+
+    def __post_init__(self):
+        need(len(self.q) == 4 and finite(*self.q) and min(self.q) >= 0, "q", "4 finite weights >= 0", self.q)
+        need(finite(self.r) and self.r > 0, "r", "finite and > 0", self.r)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
+class Axis:
+    low: float
+    high: float
+    count: int
+
+    def __post_init__(self):
+        need(self.count >= 1, "count", ">= 1", self.count)
+        need(finite(self.low, self.high) and self.low <= self.high, "low", "finite and <= high", self.low)
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.low, self.high, self.count)
+
+
+@dataclass
+class GeneraliseConfig:
+    """The grid of start states (x, angle) the final policies are tested from."""
+
+    positions: Axis
+    angles: Axis
+    horizon: int
+
+    def __post_init__(self):
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+    def starts(self) -> np.ndarray:
+        return np.array([(x, a) for a in self.angles.values() for x in self.positions.values()])
+
+
+@dataclass
+class CartPoleConfig:
+    plant: CartPoleParams
+    policy: PolicyConfig
+    learners: Dict[str, LearnerConfig]
+    demo: CartPoleDemo
+    imitate: ImitateConfig
+    train: TrainConfig
+    anchor: AnchorConfig
+    generalise: GeneraliseConfig
+
+    def __post_init__(self):
+        p = self.plant
+        corners = [(self.generalise.positions.low, self.generalise.angles.low),
+                   (self.generalise.positions.high, self.generalise.angles.high)]
+        for key, (x, angle) in [("demo.start", self.demo.start), ("train.start", self.train.start)] + \
+                [("generalise", c) for c in corners]:
+            need(abs(x) < p.x_limit and abs(angle) < p.angle_limit, key,
+                 f"inside the failure limits |x| < {p.x_limit} m, |angle| < {p.angle_limit} rad", [x, angle])
+        for key, start in (("demo.start", self.demo.start), ("train.start", self.train.start)):
+            need(len(start) == 2, key, "(x, angle)", start)
+
+
+class CartPoleExperiment(Experiment):
+    name = "cartpole"
+    schema = CartPoleConfig
+    figures = ("figures/fig3.png", "plots/fig3.csv", "metrics/cartpole.json")
+
+    def make_plant(self) -> CartPole:
+        return CartPole(self.cfg.plant)
+
+    def demonstrate(self) -> tuple[dict, dict]:
+        """The PD sample controllers from ``demo.start``, both parts recorded (section V-A)."""
+        plant, demo, g = self.plant, self.cfg.demo, self.cfg.demo.gains
+        ctrl, theta = pd_sample_controllers(plant.control_period, g.x, g.x_dot, g.angle, g.angle_dot)
+        ep = evaluate(plant, ctrl, theta[None], np.asarray(demo.start, float)[None], demo.horizon, record_state=True)
+        alive = ep.alive[0]
+        arrays = {"t": np.arange(alive.size) * plant.control_period, "e": ep.e[0], "u_parts": ep.applied[0],
+                  "u": ep.u[0], "reward": ep.rewards[0], "alive": alive, "state": ep.extra["states"][0]}
+        summary = {"experiment": "cartpole", "return": float(ep.returns[0]), "failed": bool(ep.failed[0]),
+                   "steps": int(alive.sum()),
+                   "controllers": ["R1: cart position, e1 = -x", "R2: pole angle, e2 = -angle"],
+                   "sample_theta": theta}
+        return arrays, summary
+
+    def anchor(self) -> dict:
+        """anchor.json: the full-state LQR's return from the training start."""
+        a = self.cfg.anchor
+        K, _ = discrete_lqr(self.cfg.plant, a.q, a.r)
+        start = list(self.cfg.train.start) + [0.0, 0.0]
+        ret = float(run_state_feedback(self.plant, K, [start], a.horizon)[0])
+        return {"gain": K, "q": a.q, "r": a.r, "return": ret, "horizon": a.horizon}
+
+    def generalise(self, thetas: np.ndarray) -> dict:
+        """Every final theta (runs, d) from every start of the grid.
+
+        Success: no failure within ``generalise.horizon`` steps and the final state in
+        the target region of eq. 67 (:func:`zpolicy.plants.cartpole.in_target`).
+        """
+        starts = self.cfg.generalise.starts()
+        runs, n_starts = thetas.shape[0], starts.shape[0]
+        ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
+                      self.cfg.generalise.horizon, nthread=2)
+        success = (~ep.failed & in_target(self.cfg.plant, ep.final_state)).reshape(runs, n_starts)
+        return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
+                "successes": int(success.sum()), "attempts": int(success.size),
+                "failed": ep.failed.reshape(runs, n_starts), "returns": ep.returns.reshape(runs, n_starts)}
+
+    def render(self, inputs, out) -> dict:
+        names = list(self.cfg.learners)
+        hist = {v: inputs.npz(f"train/{v}/history.npz") for v in names}
+        summaries = {v: inputs.json(f"train/{v}/summary.json") for v in names}
+        gen, anchor = inputs.json("generalise.json"), inputs.json("anchor.json")
+        initial, demo = inputs.json("initial.json"), inputs.json("demo.json")
+        first = self.cfg.learners[names[0]]
+        updates = np.arange(hist[names[0]]["eval_reward"].shape[1])
+        table = {"update": updates}
+        for v, h in hist.items():
+            table[f"{v}_mean"] = h["eval_reward"].mean(axis=0)
+            table[f"{v}_std"] = h["eval_reward"].std(axis=0)
+            table[f"{v}_min"] = h["eval_reward"].min(axis=0)
+            table[f"{v}_trial_mean"] = h["trial_reward"].mean(axis=0)
+        table["lqr_anchor"] = np.full(updates.size, anchor["return"])
+        frame = pd.DataFrame(table)
+        out.write_csv("plots/fig3.csv", frame)
+        alphas = {v: summaries[v]["learner"]["alpha"] for v in names}
+        labels = {v: (f"{NAMES.get(v, v)} (alpha = {alphas[v]:g})", hist[v]["eval_reward"].shape[0],
+                      COLOURS[i % len(COLOURS)]) for i, v in enumerate(names)}
+        fig = figures.fig3(frame, labels, anchor["return"], initial["imitated_return"], first.horizon,
+                           first.trials_per_update)
+        out.write_figure("figures/fig3.png", fig)
+        figures.close(fig)
+        result = {"trials_per_update": first.trials_per_update, "updates": first.updates,
+                  "runs": int(hist[names[0]]["eval_reward"].shape[0]), "horizon": first.horizon,
+                  "demo_reward": demo["return"], "imitation_reward": initial["imitated_return"],
+                  "lqr_anchor_reward": anchor["return"]}
+        for v in names:
+            result[NAMES.get(v, v)] = learner_metrics(hist[v], gen["variants"].get(v), self.cfg.learners[v].horizon,
+                                                      gen["starts"])
+        result["alpha"] = alphas
+        out.write_json("metrics/cartpole.json", result)
+        return result
+
+
+def learner_metrics(h: dict, gen: dict | None, horizon: int, starts=None) -> dict:
+    """One learner's outcome over its runs (history.npz) and its generalisation test."""
+    ev, tr = h["eval_reward"], h["trial_reward"]
+    drops = ev[:, :-1] - ev[:, 1:]
+    out = {
+        "reward_initial_mean": float(ev[:, 0].mean()),
+        "reward_final_mean": float(ev[:, -1].mean()),
+        "reward_final_std": float(ev[:, -1].std()),
+        "reward_final_best": float(ev[:, -1].max()),
+        "reward_final_worst": float(ev[:, -1].min()),
+        "reward_best_any_update": float(ev.max()),
+        "trial_reward_initial_mean": float(tr[:, 0].mean()),
+        "trial_reward_final_mean": float(tr[:, -1].mean()),
+        "reward_min": float(ev[:, 1:].min()) if ev.shape[1] > 1 else float(ev[:, 0].min()),
+        "largest_one_update_drop": float(np.max(drops)) if ev.shape[1] > 1 else 0.0,
+        # the reward reached right after that largest single-update drop (the paper's "-370")
+        "reward_after_largest_drop": (float(ev[:, 1:].ravel()[np.argmax(drops.ravel())])
+                                      if ev.shape[1] > 1 else float(ev[0, 0])),
+        "mean_curve_min": float(ev.mean(axis=0).min()),
+        "mean_curve_argmin": int(ev.mean(axis=0).argmin()),
+        "runs_collapsed": int(metrics.collapsed(ev, horizon).sum()),
+        "runs_ending_below_initial": int(metrics.below_start(ev).sum()),
+        "runs_failing_at_end": int(np.sum(h["eval_failed"][:, -1])),
+        "mean_step_norm": float(h["step_norm"].mean()) if h["step_norm"].size else 0.0,
+        "mean_lam": float(h["lam"].mean()) if h["lam"].size else 0.0,
+        "max_rank": int(h["rank"].max()) if h["rank"].size else 0,
+        "guard_events": int((h["guard"] > 0).sum()),
+        "diverged_trials": int(h["diverged"].sum()),
+    }
+    if gen is not None:
+        out["generalisation_successes"] = int(gen["successes"])
+        out["generalisation_starts"] = int(gen["attempts"])
+        out["generalisation_per_run"] = list(gen["successes_per_run"])
+        out["generalisation_runs_all_starts"] = int(sum(s == len(starts) for s in gen["successes_per_run"]))
+        fails = (~np.asarray(gen["success"], bool)).sum(axis=0)
+        # which starts failed, and in how many runs: [x, angle, runs]
+        out["generalisation_failed_starts"] = [[float(x), float(a), int(c)] for (x, a), c in zip(starts, fails) if c]
+    return out
+
+
+EXPERIMENT = CartPoleExperiment

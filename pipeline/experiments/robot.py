@@ -1,0 +1,172 @@
+"""The ball-interception experiment (paper V-B, Fig. 4-5): one degree-4 z-policy, distance -> speed.
+
+Config section ``robot`` (schema :class:`RobotConfig`); stages: demonstrate (a scripted
+teleoperator), imitate, train, evaluate (noise-seeded trials before and after
+learning), render (Figures 4 and 5 and ``metrics/robot.json``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+from typing import Dict
+
+import numpy as np
+import pandas as pd
+
+from pipeline import figures
+from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, finite, need
+from pipeline.experiments.base import Experiment
+from zpolicy import streams
+from zpolicy.demonstrators import teleoperator_demo
+from zpolicy.learn import LearnerConfig
+from zpolicy.plants.ball_interception import BallInterception, BallInterceptionParams
+from zpolicy.rollout import evaluate
+
+
+@dataclass
+class TeleoperatorConfig:
+    """The scripted teleoperator (:func:`zpolicy.demonstrators.teleoperator_demo`)."""
+
+    cruise_speed: float    # m/s the operator wants far from the ball
+    creep_speed: float     # m/s wanted at contact
+    brake_gain: float      # 1/s, wanted speed = creep + brake_gain * distance (up to cruise)
+    hand_rate: float       # m/s^2, fastest stick movement
+    reaction_delay: float  # s
+    jitter_std: float      # m/s, hand tremor (AR(1))
+    jitter_time: float     # s, tremor correlation time
+    max_time: float        # s, the demonstration stops here if the ball was not captured
+
+    def __post_init__(self):
+        for name, value in asdict(self).items():
+            low = 0.0 if name in ("reaction_delay", "jitter_std") else None
+            if low is None:
+                need(finite(value) and value > 0, name, "finite and > 0", value)
+            else:
+                need(finite(value) and value >= low, name, "finite and >= 0", value)
+
+
+@dataclass
+class EvaluateConfig:
+    trials: int    # noise-seeded evaluation episodes per run, before and after learning
+    horizon: int   # control steps per evaluation episode
+
+    def __post_init__(self):
+        need(self.trials >= 1, "trials", ">= 1", self.trials)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
+class RobotConfig:
+    plant: BallInterceptionParams
+    policy: PolicyConfig
+    learners: Dict[str, LearnerConfig]
+    demo: TeleoperatorConfig
+    imitate: ImitateConfig
+    train: TrainConfig
+    evaluate: EvaluateConfig
+
+    def __post_init__(self):
+        start = self.train.start
+        need(len(start) == 1 and start[0] >= 0, "train.start", "[d] with the ball distance d >= 0 m", start)
+        centre = start[0] + BallInterception(self.plant).touch_distance
+        need(centre < self.plant.lose_distance, "train.start",
+             f"closer than plant.lose_distance {self.plant.lose_distance} m (centre distance {centre:.2f} m)", start)
+
+
+class RobotExperiment(Experiment):
+    name = "robot"
+    schema = RobotConfig
+    figures = ("figures/fig4.png", "plots/fig4.csv", "figures/fig5.png", "plots/fig5.csv", "metrics/robot.json")
+
+    def make_plant(self) -> BallInterception:
+        return BallInterception(self.cfg.plant)
+
+    def demonstrate(self) -> tuple[dict, dict]:
+        """One teleoperated trial from ``train.start`` with the plant's sensor noise (Fig. 4, red)."""
+        plant = self.plant
+        rng = streams.generator(self.seed, "demonstration")
+        demo = teleoperator_demo(plant, rng, start_distance=float(self.start[0]), **asdict(self.cfg.demo))
+        steps = demo.e.size
+        arrays = {"t": np.arange(steps) * plant.control_period, "e": demo.e[:, None], "u_parts": demo.u[:, None],
+                  "u": demo.u, "reward": demo.rewards, "alive": np.ones(steps, bool),
+                  "robot_speed": demo.robot_speed, "ball_distance": demo.ball_distance}
+        summary = {"experiment": "robot", "return": demo.total_reward, "failed": not demo.captured,
+                   "captured": demo.captured, "capture_time_s": demo.capture_time, "steps": steps,
+                   "controllers": ["R1: estimated ball distance (bumper to ball surface, m) -> desired speed (m/s)"]}
+        return arrays, summary
+
+    def evaluate(self, thetas: np.ndarray) -> dict:
+        """``evaluate.trials`` noise-seeded episodes (sensor noise, no exploration) of each theta row."""
+        trials, horizon = self.cfg.evaluate.trials, self.cfg.evaluate.horizon
+        n = thetas.shape[0] * trials
+        sensor = self.plant.sample_sensor_noise(streams.generator(self.seed, "evaluation"), n, horizon)
+        starts = np.tile(self.start, (n, 1))
+        ep = evaluate(self.plant, self.controller, np.repeat(thetas, trials, axis=0), starts, horizon, nthread=2,
+                      sensor_noise=sensor)
+        captured = (ep.end_step < horizon) & ~ep.failed
+        time_s = np.where(captured, (ep.end_step + 1) * self.plant.control_period, np.nan)
+        shape = (thetas.shape[0], trials)
+        return {"returns": ep.returns.reshape(shape), "captured": captured.reshape(shape),
+                "capture_time_s": time_s.reshape(shape),
+                "example": {"e": ep.e[0, :, 0][ep.alive[0]], "u": ep.u[0][ep.alive[0]]}}
+
+    def render(self, inputs, out) -> dict:
+        variant, learner = self.learner()
+        ev = inputs.json("evaluate.json")
+        demo = inputs.npz("demo.npz")
+        h = inputs.npz(f"train/{variant}/history.npz")
+        demo_json, initial = inputs.json("demo.json"), inputs.json("initial.json")
+        curves = [("demonstration", demo["e"][:, 0], demo["u"])]
+        curves += [(label, np.asarray(ev[key]["example"]["e"]), np.asarray(ev[key]["example"]["u"]))
+                   for label, key in (("initial imitation", "initial"), ("optimised", "final"))]
+        rows = [{"curve": name, "step": i, "distance": x, "speed": y} for name, es, us in curves
+                for i, (x, y) in enumerate(zip(es, us))]
+        out.write_csv("plots/fig4.csv", pd.DataFrame(rows))
+        fig = figures.fig4(curves)
+        out.write_figure("figures/fig4.png", fig)
+        figures.close(fig)
+
+        trial_reward = h["trial_reward"]
+        table = pd.DataFrame({"update": np.arange(trial_reward.shape[1]), "mean": trial_reward.mean(axis=0),
+                              "std": trial_reward.std(axis=0), "min": trial_reward.min(axis=0),
+                              "max": trial_reward.max(axis=0)})
+        for s in range(trial_reward.shape[0]):
+            table[f"seed_{s}"] = trial_reward[s]
+        out.write_csv("plots/fig5.csv", table)
+        fig = figures.fig5(trial_reward, table["mean"], table["std"], learner.trials_per_update)
+        out.write_figure("figures/fig5.png", fig)
+        figures.close(fig)
+
+        def nanmean(x):
+            x = np.asarray(x, float)
+            return float(np.nanmean(x)) if np.any(np.isfinite(x)) else None
+
+        search = len(learner.line_search_scales) * learner.line_search_trials if learner.step_rule == "line_search" \
+            else 0
+        result = {
+            "trials_per_update": learner.trials_per_update, "updates": learner.updates,
+            "seeds": int(trial_reward.shape[0]),
+            "reward_initial_mean": float(trial_reward[:, 0].mean()),
+            "reward_final_mean": float(trial_reward[:, -1].mean()),
+            "reward_final_std": float(trial_reward[:, -1].std()),
+            "seeds_improved": int(np.sum(trial_reward[:, -1] > trial_reward[:, 0])),
+            "intercept_time_initial_s": nanmean(ev["initial"]["capture_time_s"]),
+            "intercept_time_final_s": nanmean(ev["final"]["capture_time_s"]),
+            "capture_rate_initial": float(np.mean(ev["initial"]["captured"])),
+            "capture_rate_final": float(np.mean(ev["final"]["captured"])),
+            "eval_reward_initial_mean": float(np.mean(ev["initial"]["returns"])),
+            "eval_reward_final_mean": float(np.mean(ev["final"]["returns"])),
+            "eval_trials_per_seed": int(ev["trials"]),
+            "demo_reward": demo_json["return"],
+            "demo_capture_time_s": demo_json["capture_time_s"],
+            "imitation_rms_free_run": initial["policies"][0]["rms_free_run"],
+            "imitation_spectral_radius": initial["policies"][0]["spectral_radius"],
+            "guard_events": int((h["guard"] > 0).sum()),
+            "mean_lam": float(h["lam"].mean()) if h["lam"].size else 0.0,
+            "line_search_rollouts_per_update": search,
+        }
+        out.write_json("metrics/robot.json", result)
+        return result
+
+
+EXPERIMENT = RobotExperiment

@@ -1,0 +1,80 @@
+"""Outcomes of learning runs, defined once for every stage that reports them.
+
+All functions take the noise-free evaluation returns of a set of runs, ``eval_reward`` of
+shape ``(runs, updates + 1)``: column 0 is the imitation the runs start from, column ``k``
+the policy after update ``k``. A step outside the target region costs -1, so an episode
+of ``horizon`` steps returns ``-horizon`` at worst (the floor).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def _as_runs_by_updates(eval_reward) -> np.ndarray:
+    eval_reward = np.asarray(eval_reward, dtype=float)
+    if eval_reward.ndim != 2 or eval_reward.shape[1] < 1:
+        raise ValueError(f"eval_reward must have shape (runs, updates + 1) with at least one column, "
+                         f"got shape {eval_reward.shape}")
+    return eval_reward
+
+
+def hit_floor(eval_reward, horizon: int) -> np.ndarray:
+    """Which runs an update left at the floor reward ``-horizon``.
+
+    Parameters
+    ----------
+    eval_reward : array_like, shape (runs, updates + 1)
+        Noise-free evaluation returns; column 0 is the imitation.
+    horizon : int
+        Episode length H; the floor is -H.
+
+    Returns
+    -------
+    np.ndarray of bool, shape (runs,)
+        True when the reward after some update (column >= 1) is <= -H or NaN.
+        With no update (one column), False.
+    """
+    eval_reward = _as_runs_by_updates(eval_reward)
+    if not horizon > 0:
+        raise ValueError(f"horizon must be a positive number of steps, got {horizon!r}")
+    # written as "not above the floor" so that a NaN return counts as hitting it
+    return ~np.all(eval_reward[:, 1:] > -horizon, axis=1)
+
+
+def collapsed(eval_reward, horizon: int) -> np.ndarray:
+    """Which runs collapsed: the one definition, exactly :func:`hit_floor`.
+
+    A run collapsed when some update left its noise-free evaluation at -H: the pole fell,
+    or the target was never reached. Ending below the start is a separate outcome,
+    :func:`below_start`.
+
+    Parameters
+    ----------
+    eval_reward : array_like, shape (runs, updates + 1)
+        Noise-free evaluation returns; column 0 is the imitation.
+    horizon : int
+        Episode length H.
+
+    Returns
+    -------
+    np.ndarray of bool, shape (runs,)
+    """
+    return hit_floor(eval_reward, horizon)
+
+
+def below_start(eval_reward) -> np.ndarray:
+    """Which runs ended below the reward they started from.
+
+    Parameters
+    ----------
+    eval_reward : array_like, shape (runs, updates + 1)
+        Noise-free evaluation returns; column 0 is the imitation.
+
+    Returns
+    -------
+    np.ndarray of bool, shape (runs,)
+        True when the final reward is below the initial one, or either is NaN.
+    """
+    eval_reward = _as_runs_by_updates(eval_reward)
+    return ~(eval_reward[:, -1] >= eval_reward[:, 0])
