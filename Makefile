@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test repro smoke bench params diff clean sweep
+.PHONY: all setup test repro smoke bench params diff clean sweep timings
 
 all: test
 
@@ -27,9 +27,13 @@ setup: $(VENV)/.synced  ## create .venv from uv.lock
 test: setup  ## run the test suite
 	$(BIN)/python -m pytest
 
-repro: setup  ## regenerate every figure and metric (the full pipeline)
+repro: setup  ## regenerate every figure and metric (the full pipeline), then print the stage wall times
 	$(BIN)/python -m pipeline.compose --check
 	$(BIN)/dvc repro
+	@$(BIN)/python -m pipeline.timings logs/timings
+
+timings: setup  ## wall time of each stage of the last `dvc repro` (logs/timings/)
+	@$(BIN)/python -m pipeline.timings logs/timings
 
 params: setup  ## recompose params.yaml from conf/
 	$(BIN)/python -m pipeline.compose
@@ -46,7 +50,7 @@ bench: setup  ## closed-loop vs raw MuJoCo throughput
 	$(BIN)/python -m pipeline.bench
 
 clean:
-	rm -rf $(VENV) $(VENV)-tools outputs multirun
+	rm -rf $(VENV) $(VENV)-tools outputs multirun logs
 
 sweep: setup  ## rerun the regulariser sweep (about 8 min) and rewrite reports/sweeps/regulariser/
 	rm -rf multirun/sweeps/regulariser

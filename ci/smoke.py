@@ -10,7 +10,11 @@
   against that baseline to DIR (default ``reports/diff/ci``, git-ignored): ``smoke.md`` (the
   markdown, also printed), ``params.json``, ``metrics.json``, ``verdict.md`` and ``repro.log``.
   The exit status is ``ci/verdict.py``'s: nonzero when any smoke metric moved beyond the tolerance,
-  was added or removed, or is non-finite.
+  was added or removed, or is non-finite. The same copy then checks reproducibility (the
+  section "Reproducibility" of ``smoke.md``): ``dvc status`` is clean, every file the run created
+  is an output ``dvc.yaml`` declares, the report table is filled, and ``dvc repro --force`` a second
+  time gives every output (``data/``, ``reports/``, ``dvc.lock``) byte for byte again; any failure
+  there fails the check too.
 
 ``python ci/smoke.py update`` (``make smoke``):
   the same smoke run, then copy its ``params.yaml`` and ``reports/metrics/*.json`` into
@@ -106,6 +110,54 @@ def run_smoke(repo: Path, log: Path) -> float:
     return time.perf_counter() - start
 
 
+def snapshot(repo: Path) -> dict:
+    """sha256 of every file under data/ and reports/ (DVC's own .gitignore files aside) and of dvc.lock."""
+    import hashlib
+
+    files = [p for rel in ("data", "reports") for p in (repo / rel).rglob("*") if p.is_file()]
+    files.append(repo / "dvc.lock")
+    return {str(p.relative_to(repo)): hashlib.sha256(p.read_bytes()).hexdigest() for p in sorted(files)
+            if p.name != ".gitignore"}
+
+
+def declared_outputs(repo: Path) -> list[str]:
+    res = subprocess.run([sys.executable, "-c", "from dvc.repo import Repo\n"
+                          "for s in Repo('.').index.stages:\n    for o in s.outs: print(o.def_path)"],
+                         cwd=repo, env=_env(repo), capture_output=True, text=True, check=True)
+    return [line.strip() for line in res.stdout.splitlines() if line.strip()]
+
+
+def reproducibility(repo: Path, before: dict, log: Path) -> list[str]:
+    """Problems with the run in ``repo`` ([] if none); reruns every stage once more."""
+    problems = []
+    status = dvc(repo, "status")
+    if "up to date" not in status:
+        problems.append(f"`dvc status` after `dvc repro` is not clean:\n{status.strip()}")
+    outs = declared_outputs(repo)
+    committed = set(_git(repo, "ls-files").split())
+    for rel in before:
+        if rel in committed or rel == "dvc.lock":
+            continue
+        if not any(rel == o or rel.startswith(o.rstrip("/") + "/") for o in outs):
+            problems.append(f"{rel} was written by the pipeline but is no output in dvc.yaml")
+    report = (repo / "reports" / "REPORT.md").read_text()
+    if "n/a" in report.split("## Figures")[0]:
+        problems.append("reports/REPORT.md: the paper-versus-ours table has unfilled (n/a) cells")
+    with open(log, "a") as fh:
+        fh.write("$ dvc repro --force (second run, must reproduce every byte)\n")
+        fh.flush()
+        res = subprocess.run([str(BIN / "dvc"), "repro", "--force"], cwd=repo, env=_env(repo), stdout=fh,
+                             stderr=subprocess.STDOUT, text=True)
+    if res.returncode != 0:
+        return problems + [f"the second `dvc repro --force` failed with exit code {res.returncode} (log {log})"]
+    after = snapshot(repo)
+    for rel in sorted(set(before) | set(after)):
+        if before.get(rel) != after.get(rel):
+            problems.append(f"{rel} differs between two runs of the same commit"
+                            + ("" if rel in before and rel in after else " (present in one run only)"))
+    return problems
+
+
 def dvc(repo: Path, *args: str) -> str:
     res = subprocess.run([str(BIN / "dvc"), *args], cwd=repo, env=_env(repo), capture_output=True, text=True)
     if res.returncode != 0:
@@ -166,6 +218,9 @@ def check(out: Path, keep: bool) -> int:
                     "--new-dir", str(repo / METRICS), "--output", str(out / "verdict.md")]
             with contextlib.redirect_stdout(io.StringIO()):  # its report goes into smoke.md, printed below
                 status = verdict_mod.main(argv)
+            print("smoke: checking reproducibility (second run with `dvc repro --force`)", flush=True)
+            problems = reproducibility(repo, snapshot(repo), log)
+            shutil.copy2(log, out / "repro.log")
     except RuntimeError as exc:
         print(f"smoke: {exc}", file=sys.stderr)
         (out / "smoke.md").write_text(f"## Smoke run\n\n**The smoke pipeline failed.**\n\n```\n{exc}\n```\n")
@@ -174,7 +229,11 @@ def check(out: Path, keep: bool) -> int:
     md = [f"## Smoke results of `{rev}` against the committed smoke baseline (`{SMOKE}/`)", "",
           f"`profile=smoke`, both experiments, from nothing in {seconds:.0f} s.", ""]
     md += [f"> note: {n}" for n in notes] + ([""] if notes else [])
-    md += [(out / "verdict.md").read_text().rstrip(), "",
+    md += [(out / "verdict.md").read_text().rstrip(), "", "### Reproducibility", ""]
+    md += ([f"**FAIL**: {p}" for p in problems] if problems else
+           ["pass: `dvc status` clean, every written file is a declared output, the report table is filled, "
+            "and a second `dvc repro --force` reproduced every file of data/, reports/ and dvc.lock byte for byte."])
+    md += ["",
            "### Params (`dvc params diff`)", "",
            params_md.strip() if _nonempty(params_json) else "No smoke parameter changed.", "",
            "### Metrics (`dvc metrics diff --md`)", "", metrics_md.strip() or "No smoke metric changed.", ""]
@@ -184,7 +243,7 @@ def check(out: Path, keep: bool) -> int:
     text = "\n".join(md)
     (out / "smoke.md").write_text(text)
     print("\n" + text)
-    return status
+    return status or (1 if problems else 0)
 
 
 def update(keep: bool) -> int:

@@ -20,8 +20,8 @@ import time
 import numpy as np
 from hydra import compose, initialize_config_dir
 
-from pipeline.app import CONF
-from pipeline.config import check, make_controller, make_learner, make_plant
+from pipeline import experiments
+from pipeline.app import CONF, load
 from zpolicy.learn import train
 
 
@@ -33,31 +33,27 @@ def main(argv=None) -> None:
     parser.add_argument("--overrides", nargs="*", default=[])
     args = parser.parse_args(argv)
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = check(compose(config_name="config", overrides=args.overrides))
-    exp = cfg[args.exp]
-    from pipeline.imitate import initial_for
-
-    plant = make_plant(exp["plant"])
-    ctrl = make_controller(exp["policy"])
-    learner = make_learner(exp, "reg" if "reg" in exp["train"].get("variants", {}) else None)
+        run, sections = load(compose(config_name="config", overrides=args.overrides))
+    exp = experiments.get(args.exp)(sections[args.exp], run.seed)
     from dataclasses import replace
 
+    _, learner = exp.learner()
     learner = replace(learner, updates=args.updates)
-    theta0 = np.asarray(initial_for(exp, args.exp, cfg["seed"])["theta"])
+    theta0 = exp.initial(exp.demonstrate()[0])["theta"]
     n_sims = args.seeds * (learner.trials_per_update + 1)
 
     t0 = time.perf_counter()
-    hist = train(plant, ctrl, theta0, exp["train"]["start"], learner, cfg["seed"], range(args.seeds), nthread=1)
+    hist = train(exp.plant, exp.controller, theta0, exp.start, learner, run.seed, range(args.seeds), nthread=1)
     closed = time.perf_counter() - t0
     rounds = learner.updates + 1
     # Every simulation is stepped every round to the horizon (a finished episode is
     # masked, not removed from the batch), so this is the number of physics steps taken.
-    alive_steps = rounds * n_sims * learner.horizon
-    fails = hist["trial_failures"].sum()
-    closed_rate_upper = alive_steps / closed
+    simulated_steps = rounds * n_sims * learner.horizon
+    fails = hist.trial_failures.sum()
+    closed_rate_upper = simulated_steps / closed
 
-    batch = plant.batch(n_sims, nthread=1)
-    batch.reset(np.tile(np.asarray(exp["train"]["start"], float), (n_sims, 1)))
+    batch = exp.plant.batch(n_sims, nthread=1)
+    batch.reset(np.tile(exp.start, (n_sims, 1)))
     steps = rounds * learner.horizon
     t0 = time.perf_counter()
     for _ in range(steps):

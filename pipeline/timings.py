@@ -1,0 +1,31 @@
+"""``python -m pipeline.timings [DIR]``: the wall time of each stage of the last run (``make timings``).
+
+The stages write ``<DIR>/<stage>.json`` (``dvc.yaml`` sets ``timings=logs/timings``): a
+record no stage depends on and DVC does not hash, so timing noise never reaches an output.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import pandas as pd
+
+from pipeline.app import read_timings
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    folder = Path(argv[0] if argv else "logs/timings")
+    records = read_timings(folder) if folder.is_dir() else []
+    if not records:
+        print(f"no timings in {folder} (run `dvc repro` first)")
+        return 0
+    frame = pd.DataFrame(records).rename(columns={"seconds": "wall time (s)"})
+    total = pd.DataFrame([{"stage": "total", "wall time (s)": frame["wall time (s)"].sum()}])
+    print(pd.concat([frame, total]).to_markdown(index=False, floatfmt=".1f"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
