@@ -75,17 +75,29 @@ def expand_shorthand(argv: list) -> tuple[list, dict]:
 
 
 def _precheck(argv: list) -> None:
-    """Compose a single run's config before Hydra does, so a bad override is one line, not a trace."""
+    """Compose and type a single run's config before Hydra starts, so that a mistake is one line and
+    Hydra creates no run directory. A multirun's jobs are checked by each job (``task``)."""
     from hydra import compose, initialize_config_dir
+    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
-    if any(a in ("-m", "--multirun") or a.startswith("--") or a.startswith("-") for a in argv):
+    parser = OverridesParser.create()
+    takes_value = ("--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp", "--info", "-i",
+                   "--experimental-rerun", "--package", "-p")
+    for i, arg in enumerate(argv):
+        if arg.startswith("-") or (i > 0 and argv[i - 1] in takes_value):
+            continue
+        try:
+            parser.parse_overrides([arg])
+        except HydraException as err:
+            raise ConfigError(f"override {arg!r} is malformed: {' '.join(str(err).split())}") from None
+    if any(a.startswith("-") for a in argv):
         return  # multirun, --help, --cfg, --config-dir ...: Hydra's own handling
     overrides = [a for a in argv if not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
     try:
         with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            compose(config_name="config", overrides=overrides)
+            cfg = compose(config_name="config", overrides=overrides)
     except (HydraException, OmegaConfBaseException, ValueError) as err:
         text = " ".join(str(err).split())
         unknown = re.match(r"Could not override '([^']+)'", text)
@@ -93,6 +105,7 @@ def _precheck(argv: list) -> None:
             text = (f"{unknown.group(1)} is not a config key (`python -m pipeline.<stage> --help`; README, "
                     "\"Configuration reference\")")
         raise ConfigError(text) from None
+    load(cfg)
 
 
 @dataclass
@@ -118,7 +131,7 @@ class Run:
         return bool(self.config.progress) and sys.stderr.isatty()
 
     def label(self) -> str:
-        """``train@cartpole-reg``, ``demonstrate@robot``, ``report``: the stage's name in dvc.yaml."""
+        """``train@cartpole-reg``, ``render@robot``, ``report``: the stage module, @ the experiment (and learner)."""
         if self.stage in _WHOLE_PIPELINE:
             return self.stage
         parts = [self.config.exp] + ([self.config.variant] if self.stage == "train" and self.config.variant else [])
@@ -239,7 +252,8 @@ def _record_time(run: Run, seconds: float) -> None:
     """Wall time: logged, and written where no stage reads it and DVC hashes nothing."""
     label = run.label()
     log.info("%s: %.1f s", label, seconds)
-    record = {"stage": label, "seconds": round(seconds, 3)}
+    finished = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())
+    record = {"stage": label, "seconds": round(seconds, 3), "finished": finished}
     if run.timings is not None:
         run.timings.mkdir(parents=True, exist_ok=True)
         (run.timings / f"{label}.json").write_bytes(json_bytes(record))

@@ -131,9 +131,20 @@ class PolicyConfig:
     def __post_init__(self):
         need(finite(self.sigma) and self.sigma > 0, "sigma", "finite and > 0 (the learners explore with it)",
              self.sigma)
+        try:
+            self.controller()  # degrees and mode, checked by the library
+        except ValueError as err:
+            field = "mode" if "mode" in str(err) else "degrees"
+            raise ValueError(f"{field} is invalid: {err}") from None
 
     def controller(self) -> SumController:
         return SumController(tuple(self.degrees), float(self.sigma), self.mode)
+
+
+def check_inputs(policy: PolicyConfig, n_inputs: int, plant: str) -> None:
+    """A policy must have one z-policy per controller input of the plant."""
+    need(len(policy.degrees) == n_inputs, "policy.degrees", f"{n_inputs} degrees (one z-policy per controller "
+         f"input of the {plant})", policy.degrees)
 
 
 @dataclass

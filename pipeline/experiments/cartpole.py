@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import figures, metrics
-from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, finite, need
+from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
 from zpolicy.learn import LearnerConfig
@@ -101,6 +101,7 @@ class CartPoleConfig:
     generalise: GeneraliseConfig
 
     def __post_init__(self):
+        check_inputs(self.policy, CartPole.n_inputs, "cart-pole")
         p = self.plant
         corners = [(self.generalise.positions.low, self.generalise.angles.low),
                    (self.generalise.positions.high, self.generalise.angles.high)]

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import figures
-from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, finite, need
+from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy import streams
 from zpolicy.demonstrators import teleoperator_demo
@@ -66,6 +66,7 @@ class RobotConfig:
     evaluate: EvaluateConfig
 
     def __post_init__(self):
+        check_inputs(self.policy, BallInterception.n_inputs, "ball interception")
         start = self.train.start
         need(len(start) == 1 and start[0] >= 0, "train.start", "[d] with the ball distance d >= 0 m", start)
         centre = start[0] + BallInterception(self.plant).touch_distance

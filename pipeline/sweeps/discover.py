@@ -134,7 +134,9 @@ def sweep_command(sweep_dir: Path) -> str:
         return ""
     over = hydra.get("overrides") or {}
     name = (hydra.get("job") or {}).get("name") or "<app>"
-    args = [a for a in (over.get("hydra") or []) if not a.startswith("hydra.mode=")] + list(over.get("task") or [])
+    # hydra.mode and hydra.job.name are set by Hydra and by the stage app, not typed by the user
+    args = [a for a in (over.get("hydra") or []) if not a.startswith(("hydra.mode=", "hydra.job.name="))]
+    args += list(over.get("task") or [])
     quoted = [f"'{a}'" if any(c in a for c in " ,[]()") else a for a in args]
     return " ".join([f"python -m pipeline.{name} -m", *quoted])
 

@@ -1,6 +1,5 @@
 cartpole:
   plant:
-    kind: cartpole
     mass_cart: 1.0
     mass_pole: 0.1
     half_length: 0.5
@@ -22,26 +21,47 @@ cartpole:
     - 10
     sigma: 2.0
     mode: output
-  learner:
-    trials_per_update: 29
-    updates: 3
-    horizon: 250
-    estimator: enac
-    baseline: constant
-    alpha: 0.01
-    regulariser: paper
-    step_rule: fixed
-    learning_rate: 0.005
-    step_size: fixed
-    max_step: 0.0
-    guard: 'off'
-    guard_margin: 0.0
-    guard_halvings: 4
-    line_search_scales:
-    - 0.5
-    - 1.0
-    - 2.0
-    line_search_trials: 4
+  learners:
+    reg:
+      trials_per_update: 29
+      updates: 3
+      horizon: 250
+      estimator: enac
+      baseline: constant
+      alpha: 0.01
+      regulariser: paper
+      step_rule: fixed
+      learning_rate: 0.005
+      step_size: fixed
+      max_step: 0.0
+      guard: 'off'
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
+    unreg:
+      trials_per_update: 29
+      updates: 3
+      horizon: 250
+      estimator: enac
+      baseline: constant
+      alpha: 0.0
+      regulariser: paper
+      step_rule: fixed
+      learning_rate: 0.005
+      step_size: fixed
+      max_step: 0.0
+      guard: 'off'
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
   demo:
     start:
     - 0.5
@@ -54,16 +74,12 @@ cartpole:
       angle_dot: 5.0
   imitate:
     ridge: 0.0
+    horizon: 250
   train:
     runs: 2
     start:
     - 0.5
     - 0.05
-    variants:
-      reg:
-        alpha: 0.01
-      unreg:
-        alpha: 0.0
   anchor:
     q:
     - 1000.0
@@ -71,6 +87,7 @@ cartpole:
     - 1.0
     - 1.0
     r: 0.1
+    horizon: 250
   generalise:
     positions:
       low: -1.0
@@ -83,7 +100,6 @@ cartpole:
     horizon: 250
 robot:
   plant:
-    kind: ball_interception
     robot_mass: 30.0
     max_speed: 3.0
     max_force: 90.0
@@ -112,32 +128,32 @@ robot:
     lose_distance: 4.0
     max_ball_travel: 1.0
     divergence_speed: 50.0
-    start_distance: 2.0
   policy:
     degrees:
     - 4
     sigma: 0.02
     mode: state
-  learner:
-    trials_per_update: 14
-    updates: 2
-    horizon: 300
-    estimator: enac
-    baseline: constant
-    alpha: 0.01
-    regulariser: paper
-    step_rule: line_search
-    learning_rate: 0.2
-    step_size: kl
-    max_step: 0.0
-    guard: shrink
-    guard_margin: 0.0
-    guard_halvings: 4
-    line_search_scales:
-    - 0.5
-    - 1.0
-    - 2.0
-    line_search_trials: 4
+  learners:
+    enac:
+      trials_per_update: 14
+      updates: 2
+      horizon: 300
+      estimator: enac
+      baseline: constant
+      alpha: 0.01
+      regulariser: paper
+      step_rule: line_search
+      learning_rate: 0.2
+      step_size: kl
+      max_step: 0.0
+      guard: shrink
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
   demo:
     cruise_speed: 0.45
     creep_speed: 0.1
@@ -149,17 +165,20 @@ robot:
     max_time: 15.0
   imitate:
     ridge: 0.0
+    horizon: 300
   train:
     runs: 2
     start:
     - 2.0
-    variants:
-      enac: {}
   evaluate:
     trials: 3
+    horizon: 300
 profile: smoke
 seed: 0
 workers: 2
 progress: true
 exp: cartpole
 variant: null
+in_dir: null
+out_dir: null
+timings: null
