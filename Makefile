@@ -56,4 +56,4 @@ sweep: setup  ## rerun the regulariser sweep (about 8 min) and rewrite reports/s
 	rm -rf multirun/sweeps/regulariser
 	$(BIN)/python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false \
 		train.runs=5 learner.updates=100
-	$(BIN)/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser --force
+	$(BIN)/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser --out reports/sweeps --force

@@ -30,11 +30,10 @@ from pathlib import Path
 from pipeline.sweeps import discover, tables
 from pipeline.sweeps.figure import sweep_figure
 
-ROOT = Path(__file__).resolve().parents[1]
 OUTPUTS = ("table.csv", "table.md", "figure.png")
 
 
-def aggregate(sweep_dir, name: str, out_root=None, x=None, hue=None,
+def aggregate(sweep_dir, name: str, out_root, x=None, hue=None,
               force: bool = False) -> tuple[Path, list[discover.Job]]:
     """Write ``<out_root>/<name>/{table.csv,table.md,figure.png}``; return the directory and the jobs.
 
@@ -48,7 +47,7 @@ def aggregate(sweep_dir, name: str, out_root=None, x=None, hue=None,
         When ``x`` or ``hue`` is not a swept key.
     """
     sweep_dir = Path(sweep_dir)
-    out = Path(out_root or ROOT / "reports" / "sweeps") / name
+    out = Path(out_root) / name
     existing = [out / f for f in OUTPUTS if (out / f).exists()]
     if existing and not force:
         raise FileExistsError(f"{', '.join(map(str, existing))} already exist(s); pass --force to overwrite "
@@ -67,8 +66,8 @@ def aggregate(sweep_dir, name: str, out_root=None, x=None, hue=None,
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("sweep_dir", help="a Hydra sweep directory, e.g. multirun/sweeps/regulariser")
-    parser.add_argument("--name", help="output name under reports/sweeps/ (default: the sweep dir's name)")
-    parser.add_argument("--out", default=str(ROOT / "reports" / "sweeps"), help="root of the outputs")
+    parser.add_argument("--name", help="output folder under --out (default: the sweep dir's name)")
+    parser.add_argument("--out", required=True, help="root of the outputs (make sweep: reports/sweeps)")
     parser.add_argument("--x", help="swept key on the x axis (default: the one with most values)")
     parser.add_argument("--hue", help="swept key drawn as separate lines (default: the other one)")
     parser.add_argument("--force", action="store_true", help="overwrite existing outputs")

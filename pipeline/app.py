@@ -65,6 +65,10 @@ def expand_shorthand(argv: list) -> tuple[list, dict]:
         prefix = f"{exp}."
         if match.group(2) == "learner":
             variant = variant or default_variant(exp, argv)
+            if variant is not None and any(c in variant for c in ",()[]*"):
+                raise ConfigError(f"{arg.split('=', 1)[0]}: the learner. shorthand needs one variant, got "
+                                  f"variant={variant}; with a sweep over variants write the full keys "
+                                  f"{exp}.learners.<name>.<key>")
             prefix = f"{exp}.learners.{variant}"
             new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(3)}", arg)
         else:
@@ -204,9 +208,10 @@ def stage(name: str, outputs):
         task.__doc__ = fn.__doc__
 
         def main():
-            argv, typed_as = expand_shorthand(sys.argv[1:])
-            _TYPED_AS.update(typed_as)
+            typed_as = {}
             try:
+                argv, typed_as = expand_shorthand(sys.argv[1:])
+                _TYPED_AS.update(typed_as)
                 _precheck(argv)
             except ConfigError as err:
                 _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
@@ -243,8 +248,12 @@ def _prepare(name: str, outputs, cfg) -> Run:
 def _as_typed(text: str, typed_as: dict) -> str:
     """Name the key as the user typed it too (``learner.alpha``) when the shorthand expanded it."""
     for full, short in typed_as.items():
-        if full in text and short != full:
-            return text.replace(full, f"{full} (given as {short})", 1)
+        if short == full or full not in text:
+            continue
+        if f"'{full}=" in text:  # a quoted override: show it as typed, and its full key
+            text = text.replace(f"'{full}=", f"'{short}=", 1)
+            return text.replace(" is malformed:", f" is malformed (full key {full}):", 1)
+        return re.sub(re.escape(full) + r"(?![=\w])", f"{full} (given as {short})", text, count=1)
     return text
 
 
