@@ -138,8 +138,9 @@ class Run:
         """``train@cartpole-reg``, ``render@robot``, ``report``: the stage module, @ the experiment (and learner)."""
         if self.stage in _WHOLE_PIPELINE:
             return self.stage
-        parts = [self.config.exp] + ([self.config.variant] if self.stage == "train" and self.config.variant else [])
-        return f"{self.stage}@{'-'.join(parts)}"
+        if self.stage == "train":
+            return f"train@{self.config.exp}-{self.experiment.learner(self.config.variant)[0]}"
+        return f"{self.stage}@{self.config.exp}"
 
     def require_inputs(self, what: str) -> Folder:
         if self.inputs is None:
