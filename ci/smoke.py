@@ -211,6 +211,7 @@ def check(out: Path, keep: bool) -> int:
             params_md = dvc(repo, "params", "diff", "--md")
             params_json = dvc(repo, "params", "diff", "--json")
             metrics_md = dvc(repo, "metrics", "diff", "--md")
+            metrics_changed = _nonempty(dvc(repo, "metrics", "diff", "--json"))
             metrics_json = dvc(repo, "metrics", "diff", "--all", "--json")
             (out / "params.json").write_text(params_json)
             (out / "metrics.json").write_text(metrics_json)
@@ -236,7 +237,7 @@ def check(out: Path, keep: bool) -> int:
     md += ["",
            "### Params (`dvc params diff`)", "",
            params_md.strip() if _nonempty(params_json) else "No smoke parameter changed.", "",
-           "### Metrics (`dvc metrics diff --md`)", "", metrics_md.strip() or "No smoke metric changed.", ""]
+           "### Metrics (`dvc metrics diff --md`)", "", metrics_md.strip() if metrics_changed else "No smoke metric changed.", ""]
     if status != 0:
         md += ["", "_If these changes are intended, run `make smoke` and commit `reports/smoke/` in the same "
                "commit._", ""]
