@@ -130,6 +130,63 @@ stages:
     outs:
       - data/robot/evaluate.json
 
+  analyse:
+    # control analysis of the cart-pole policies: closed-loop poles, margins, sensitivity, region of attraction
+    cmd: python -m pipeline.analyse ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
+    deps:
+      - data/cartpole/initial.json
+      - data/cartpole/anchor.json
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - pipeline/analyse.py
+      - pipeline/analysis.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
+      - zpolicy
+    params:
+      - cartpole.plant
+      - cartpole.policy
+      - cartpole.learners
+      - cartpole.generalise
+      - cartpole.analyse
+    outs:
+      - data/cartpole/analysis.json
+      - data/cartpole/analysis.npz
+
+  fig_analysis:
+    # the control analysis's figures and metrics
+    cmd: python -m pipeline.render_analysis ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
+    deps:
+      - data/cartpole/analysis.json
+      - data/cartpole/analysis.npz
+      - data/cartpole/initial.json
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - pipeline/render_analysis.py
+      - pipeline/figures.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
+      - zpolicy
+    params:
+      - cartpole.learners
+      - cartpole.generalise
+    outs:
+      - reports/figures/analysis_spectral_radius.png:
+          cache: false
+      - reports/figures/analysis_poles.png:
+          cache: false
+      - reports/figures/analysis_bode.png:
+          cache: false
+      - reports/figures/analysis_roa.png:
+          cache: false
+    metrics:
+      - reports/metrics/analysis.json:
+          cache: false
+
   fig3:
     # Figure 3 and the cart-pole metrics
     cmd: python -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
@@ -193,6 +250,11 @@ stages:
     deps:
       - reports/metrics/cartpole.json
       - reports/metrics/robot.json
+      - reports/metrics/analysis.json
+      - reports/figures/analysis_spectral_radius.png
+      - reports/figures/analysis_poles.png
+      - reports/figures/analysis_bode.png
+      - reports/figures/analysis_roa.png
       - reports/figures/fig3.png
       - reports/figures/fig4.png
       - reports/figures/fig5.png

@@ -18,8 +18,6 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-from omegaconf import OmegaConf
-
 from pipeline import experiments
 from pipeline.config import ConfigError, RunConfig, plain, typed
 from pipeline.io import Folder, json_bytes
@@ -275,6 +273,3 @@ def read_timings(folder: Path) -> list[dict]:
     """Every timing record in ``folder`` (``make timings``)."""
     return [json.loads(p.read_text()) for p in sorted(Path(folder).glob("*.json"))]
 
-
-def to_yaml(params: dict) -> str:
-    return OmegaConf.to_yaml(OmegaConf.create(params))

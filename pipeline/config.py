@@ -190,5 +190,3 @@ class RunConfig:
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)
         need(self.workers >= 1, "workers", "an int >= 1", self.workers)
 
-
-TOP_KEYS = tuple(f.name for f in dataclasses.fields(RunConfig))

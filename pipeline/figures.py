@@ -76,3 +76,91 @@ def fig5(trial_reward: np.ndarray, mean, std, trials_per_update: int):
 
 def close(fig) -> None:
     pyplot().close(fig)
+
+
+def spectral_radius_over_updates(radius: dict, labels: dict):
+    """Closed-loop spectral radius per update: median and the range over runs of each learner, unit line marked."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i, (name, r) in enumerate(radius.items()):
+        colour = ("tab:blue", "tab:red", "tab:purple")[i % 3]
+        updates = np.arange(r.shape[1])
+        ax.plot(updates, np.median(r, axis=0), color=colour, label=f"{labels.get(name, name)}: median of {r.shape[0]} runs")
+        ax.fill_between(updates, r.min(axis=0), r.max(axis=0), color=colour, alpha=0.18, linewidth=0,
+                        label=f"{labels.get(name, name)}: min to max")
+    ax.axhline(1.0, color="k", linestyle="--", linewidth=1, label="stability limit |z| = 1")
+    ax.set_xlabel("parameter update")
+    ax.set_ylabel("spectral radius of the linearised closed loop")
+    ax.set_title("Cart-pole: closed-loop spectral radius (plant linearised upright, both z-policies)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def pole_zero_maps(policies: dict):
+    """Poles (x) and zeros (o) of R1 and R2 for each policy, unit circle drawn; ``policies``: name -> [ZPolicy, ...]."""
+    plt = pyplot()
+    n = len(next(iter(policies.values())))
+    fig, axes = plt.subplots(1, n, figsize=(5.2 * n, 4.8))
+    circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+    for k, ax in enumerate(np.atleast_1d(axes)):
+        ax.plot(circle.real, circle.imag, color="k", linewidth=0.8)
+        for i, (name, parts) in enumerate(policies.items()):
+            colour = ("tab:green", "tab:blue", "tab:red")[i % 3]
+            p, z = parts[k].poles(), parts[k].zeros()
+            ax.scatter(p.real, p.imag, marker="x", color=colour, label=f"{name}: poles")
+            ax.scatter(z.real, z.imag, marker="o", facecolors="none", edgecolors=colour, label=f"{name}: zeros")
+        ax.set_aspect("equal")
+        ax.set_xlabel("Re z")
+        ax.set_ylabel("Im z")
+        ax.set_title(f"R{k + 1} ({'cart position' if k == 0 else 'pole angle'} -> force)")
+        ax.legend(fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def bode(policies: dict, dt: float):
+    """Magnitude and phase of R1 and R2 over frequency up to Nyquist; ``policies``: name -> [ZPolicy, ...]."""
+    from scipy import signal
+
+    plt = pyplot()
+    n = len(next(iter(policies.values())))
+    fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 6), sharex=True)
+    axes = np.asarray(axes).reshape(2, n)
+    for k in range(n):
+        for i, (name, parts) in enumerate(policies.items()):
+            colour = ("tab:green", "tab:blue", "tab:red")[i % 3]
+            w, h = signal.freqz(parts[k].b, parts[k].a, worN=512)
+            f = w / (2 * np.pi * dt)
+            axes[0, k].semilogx(f[1:], 20 * np.log10(np.abs(h[1:]) + 1e-300), color=colour, label=name)
+            axes[1, k].semilogx(f[1:], np.degrees(np.unwrap(np.angle(h[1:]))), color=colour, label=name)
+        axes[0, k].set_title(f"R{k + 1} ({'cart position' if k == 0 else 'pole angle'} -> force)")
+        axes[0, k].set_ylabel("gain (dB, N per m or rad)")
+        axes[1, k].set_ylabel("phase (deg)")
+        axes[1, k].set_xlabel(f"frequency (Hz; Nyquist {0.5 / dt:g} Hz)")
+        axes[0, k].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def region_of_attraction(maps: dict, positions, angles, box):
+    """Success over the start grid for each policy, with the generalisation test's box drawn on top."""
+    plt = pyplot()
+    n = len(maps)
+    cols = min(3, n)
+    rows = int(np.ceil(n / cols))
+    fig, axes = plt.subplots(rows, cols, figsize=(4.3 * cols, 3.6 * rows), squeeze=False)
+    extent = [positions[0], positions[-1], angles[0], angles[-1]]
+    for ax, (name, ok) in zip(axes.ravel(), maps.items()):
+        ax.imshow(ok, origin="lower", extent=extent, aspect="auto", cmap="Greens", vmin=0, vmax=1)
+        (x0, x1), (a0, a1) = box
+        ax.plot([x0, x1, x1, x0, x0], [a0, a0, a1, a1, a0], color="tab:red", linewidth=1.2)
+        ax.set_title(f"{name}: {ok.mean():.0%} of the grid", fontsize=9)
+        ax.set_xlabel("start position x (m)")
+        ax.set_ylabel("start angle (rad)")
+    for ax in axes.ravel()[n:]:
+        ax.axis("off")
+    fig.suptitle("Region of attraction: green = balanced into the target region (red box: the 66-start test)",
+                 fontsize=10)
+    fig.tight_layout()
+    return fig

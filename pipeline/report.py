@@ -12,6 +12,7 @@ import importlib.metadata as md
 import logging
 import sys
 
+import numpy as np
 import yaml
 
 from pipeline import app
@@ -69,6 +70,65 @@ def sweep_section(sweep) -> list:
     for png in sorted(sweep.glob("*.png")):
         out += [f"![{png.stem}](sweeps/regulariser/{png.name})", ""]
     out += ["The per-job table: [reports/sweeps/regulariser/table.md](sweeps/regulariser/table.md).", ""]
+    return out
+
+
+def _range(summary: dict, digits: int = 3) -> str:
+    """'median m (min a to max b)' of a _summary dict from pipeline.analysis."""
+    if summary.get("median") is None:
+        return "n/a (no finite value)"
+    return (f"median {summary['median']:.{digits}g} (min {summary['min']:.{digits}g}, max {summary['max']:.{digits}g}, "
+            f"{summary['finite']} finite)")
+
+
+def analysis_section(an: dict) -> list:
+    """The "Control analysis" section: every sentence from a number of metrics/analysis.json."""
+    rho, pred, long = an["closed_loop_spectral_radius"], an["linear_prediction"], an["long_horizon"]
+    learners = [v for v in pred]
+    out = ["The plant is linearised by MuJoCo (`mjd_transitionFD`) at the upright rest state over one control "
+           "period, outputs (x, angle); each policy's two z-policies close the loop as in the rollouts "
+           "(e = -y, u = R1(e1) + R2(e2)).", ""]
+    def spread(values) -> dict:
+        v = np.asarray(values, float)
+        return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()), "finite": int(v.size)}
+
+    finals = "; ".join(f"{v}: {_range(spread(rho[v + '_final']), 4)}" for v in learners)
+    out += [f"- Closed-loop spectral radius: imitation {rho['imitation']:.4f}, LQR anchor {rho['lqr']:.4f}; final "
+            f"policies {finals}."]
+    for v in learners:
+        p = pred[v]
+        total = sum(p[k] for k in ("stable_good", "stable_bad", "unstable_good", "unstable_bad"))
+        out.append(f"- Does linear stability predict the 10 s evaluation ({v}, {total} policies: every update of "
+                   f"every run)? Stable and reaching the target: {p['stable_good']}; stable but failing or never "
+                   f"reaching it: {p['stable_bad']}; linearly unstable yet reaching the target: {p['unstable_good']} "
+                   f"({p['unstable_good_final']} of them final policies); unstable and failing: {p['unstable_bad']}.")
+        lh = long[v]
+        out.append(f"  Over {long['steps']} steps the final {v} policies fail {lh['failed_from_training_start']} of "
+                   f"{lh['runs']} times from the training start and {lh['failed_from_disturbance']} of {lh['runs']} "
+                   f"from a disturbance of {long['disturbance']} (x m, angle rad); of the "
+                   f"{lh['linearly_unstable_finals']} linearly unstable ones, {lh['linearly_unstable_finals_failing']} "
+                   f"fail; of the stable ones, {lh['linearly_stable_finals_failing']} fail.")
+    for group, m in an["margins"].items():
+        def pick(key, digits=3):
+            return _range(m[key], digits) if key in m else "n/a"
+
+        out.append(f"- Margins at the plant input, {group}: the loop gain may be scaled from "
+                   f"{pick('gain_margin_lower')} to {pick('gain_margin_upper')} before instability; phase margin "
+                   f"{pick('phase_margin_deg')} deg; delay margin {pick('delay_margin_periods')} control periods; "
+                   f"disk margin alpha {pick('disk_margin_alpha')}.")
+    for group, sens in an["sensitivity"].items():
+        out.append(f"- Smallest destabilising parameter change, {group}: |d theta| {_range(sens['norm'])}, relative "
+                   f"to |theta| {_range(sens['relative'])}.")
+    for v, st in an["steps"].items():
+        out.append(f"- Steps the {v} learner took: |step| {_range(st['step_norm'])}; their component along the most "
+                   f"sensitive direction of the final policy {_range(st['along_final_direction'])}, along that of "
+                   f"the imitation {_range(st['along_imitation_direction'])}.")
+    roa = an["region_of_attraction"]
+    fractions = ", ".join(f"{k} {v:.0%}" for k, v in roa["fraction"].items())
+    out += [f"- Region of attraction ({roa['grid'][0]} x {roa['grid'][1]} starts): {fractions} of the grid.", "",
+            "![closed-loop spectral radius](figures/analysis_spectral_radius.png)", "",
+            "![pole-zero maps](figures/analysis_poles.png)", "", "![Bode plots](figures/analysis_bode.png)", "",
+            "![region of attraction](figures/analysis_roa.png)", ""]
     return out
 
 
@@ -139,6 +199,7 @@ def build(inputs: Folder, params: dict) -> str:
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
+    out += ["## Control analysis", ""] + analysis_section(inputs.json("metrics/analysis.json"))
     out += ["## Regulariser sweep", ""] + sweep_section(inputs.root / "sweeps" / "regulariser")
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "
             "logs its own, and `make timings` tabulates the last run's from `logs/timings/`.", ""]

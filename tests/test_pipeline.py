@@ -36,7 +36,8 @@ from pipeline.io import Folder, npz_bytes
 
 PY = sys.executable
 BIN = Path(PY).parent
-STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "evaluate", "render", "report")
+STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "evaluate", "render", "report", "analyse",
+                 "render_analysis")
 
 
 def run(args, cwd=ROOT, timeout=300) -> subprocess.CompletedProcess:

@@ -32,3 +32,10 @@ generalise:
   positions: {low: -1.0, high: 1.0, count: 11}
   angles: {low: -0.1, high: 0.1, count: 6}
   horizon: 500
+analyse:                      # control analysis of the learned policies (stage analyse)
+  long_horizon: 5000          # steps of the long runs of every final policy (100 s)
+  disturbance: [0.01, 0.001]  # (x m, angle rad): the small start near upright of the second long run
+  roa:                        # region of attraction: success (the generalisation rule) over this grid
+    positions: {low: -2.0, high: 2.0, count: 41}
+    angles: {low: -0.4, high: 0.4, count: 41}
+    horizon: 500

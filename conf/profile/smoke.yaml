@@ -15,6 +15,12 @@ cartpole:
     positions: {low: -1.0, high: 1.0, count: 3}
     angles: {low: -0.1, high: 0.1, count: 2}
     horizon: 250
+  analyse:
+    long_horizon: 500
+    roa:
+      positions: {low: -2.0, high: 2.0, count: 5}
+      angles: {low: -0.4, high: 0.4, count: 5}
+      horizon: 250
 robot:
   learners:
     enac: {updates: 2}

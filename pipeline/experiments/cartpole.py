@@ -90,6 +90,19 @@ class GeneraliseConfig:
 
 
 @dataclass
+class AnalyseConfig:
+    """The control analysis (stage ``analyse``, :mod:`pipeline.analysis`)."""
+
+    long_horizon: int          # steps of the long runs of the final policies (from the start and the disturbance)
+    disturbance: List[float]   # (x m, angle rad): the small start near the upright equilibrium of the long run
+    roa: GeneraliseConfig      # the region-of-attraction grid and its episode length
+
+    def __post_init__(self):
+        need(self.long_horizon >= 1, "long_horizon", ">= 1", self.long_horizon)
+        need(len(self.disturbance) == 2 and finite(*self.disturbance), "disturbance", "(x, angle)", self.disturbance)
+
+
+@dataclass
 class CartPoleConfig:
     plant: CartPoleParams
     policy: PolicyConfig
@@ -99,14 +112,17 @@ class CartPoleConfig:
     train: TrainConfig
     anchor: AnchorConfig
     generalise: GeneraliseConfig
+    analyse: AnalyseConfig
 
     def __post_init__(self):
         check_inputs(self.policy, CartPole.n_inputs, "cart-pole")
         p = self.plant
-        corners = [(self.generalise.positions.low, self.generalise.angles.low),
-                   (self.generalise.positions.high, self.generalise.angles.high)]
-        for key, (x, angle) in [("demo.start", self.demo.start), ("train.start", self.train.start)] + \
-                [("generalise", c) for c in corners]:
+        corners = [(key, (g.positions.low, g.angles.low)) for key, g in
+                   (("generalise", self.generalise), ("analyse.roa", self.analyse.roa))]
+        corners += [(key, (g.positions.high, g.angles.high)) for key, g in
+                    (("generalise", self.generalise), ("analyse.roa", self.analyse.roa))]
+        for key, (x, angle) in [("demo.start", self.demo.start), ("train.start", self.train.start),
+                                ("analyse.disturbance", self.analyse.disturbance)] + corners:
             need(abs(x) < p.x_limit and abs(angle) < p.angle_limit, key,
                  f"inside the failure limits |x| < {p.x_limit} m, |angle| < {p.angle_limit} rad", [x, angle])
         for key, start in (("demo.start", self.demo.start), ("train.start", self.train.start)):
@@ -117,6 +133,8 @@ class CartPoleExperiment(Experiment):
     name = "cartpole"
     schema = CartPoleConfig
     figures = ("figures/fig3.png", "plots/fig3.csv", "metrics/cartpole.json")
+    analysis_figures = ("figures/analysis_spectral_radius.png", "figures/analysis_poles.png",
+                        "figures/analysis_bode.png", "figures/analysis_roa.png", "metrics/analysis.json")
 
     def make_plant(self) -> CartPole:
         return CartPole(self.cfg.plant)
@@ -157,6 +175,48 @@ class CartPoleExperiment(Experiment):
         return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
                 "successes": int(success.sum()), "attempts": int(success.size),
                 "failed": ep.failed.reshape(runs, n_starts), "returns": ep.returns.reshape(runs, n_starts)}
+
+    def analyse(self, inputs) -> tuple[dict, dict]:
+        """analysis.json and analysis.npz: the control analysis of the imitation, the learners and the anchor."""
+        from pipeline.analysis import analyse
+
+        histories = {v: inputs.npz(f"train/{v}/history.npz") for v in self.cfg.learners}
+        return analyse(self, inputs.json("initial.json"), inputs.json("anchor.json"), histories)
+
+    def render_analysis(self, inputs, out) -> dict:
+        """The analysis figures and ``metrics/analysis.json``."""
+        from zpolicy.policy import ZPolicy
+
+        summary, arrays = inputs.json("analysis.json"), inputs.npz("analysis.npz")
+        initial = inputs.json("initial.json")
+        names = [v for v in self.cfg.learners if f"{v}_spectral_radius" in arrays]
+        labels = {v: NAMES.get(v, v) for v in names}
+        fig = figures.spectral_radius_over_updates({v: arrays[f"{v}_spectral_radius"] for v in names}, labels)
+        out.write_figure("figures/analysis_spectral_radius.png", fig)
+        figures.close(fig)
+        degrees = self.controller.degrees
+        split = np.cumsum([2 * d - 1 for d in degrees])[:-1]
+
+        def parts(theta):
+            return [ZPolicy(th, d) for th, d in zip(np.split(np.asarray(theta, float), split), degrees)]
+
+        policies = {"imitation": parts(initial["theta"])}
+        for v in names:
+            h = inputs.npz(f"train/{v}/history.npz")
+            median_run = int(np.argsort(h["eval_reward"][:, -1], kind="stable")[h["eval_reward"].shape[0] // 2])
+            policies[f"{labels[v]} (median run {median_run})"] = parts(h["theta"][median_run, -1])
+        for name, draw in (("poles", figures.pole_zero_maps), ("bode", None)):
+            fig = draw(policies) if draw else figures.bode(policies, self.plant.control_period)
+            out.write_figure(f"figures/analysis_{name}.png", fig)
+            figures.close(fig)
+        g = self.cfg.generalise
+        maps = {k[4:]: arrays[k] for k in arrays if k.startswith("roa_") and k not in ("roa_positions", "roa_angles")}
+        fig = figures.region_of_attraction(maps, arrays["roa_positions"], arrays["roa_angles"],
+                                           ((g.positions.low, g.positions.high), (g.angles.low, g.angles.high)))
+        out.write_figure("figures/analysis_roa.png", fig)
+        figures.close(fig)
+        out.write_json("metrics/analysis.json", summary)
+        return summary
 
     def render(self, inputs, out) -> dict:
         names = list(self.cfg.learners)

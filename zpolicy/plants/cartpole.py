@@ -18,7 +18,7 @@ from .base import MujocoBatch, MujocoPlant, check_params, unstable_mask
 
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
-    "discrete_lqr", "run_state_feedback", "in_target",
+    "discrete_lqr", "run_state_feedback", "state_feedback_episodes", "in_target",
 ]
 
 XML_PATH = Path(__file__).with_name("cartpole.xml")
@@ -246,8 +246,17 @@ def discrete_lqr(params: CartPoleParams, q, r: float):
     return K, P
 
 
-def run_state_feedback(plant: CartPole, K, starts, horizon: int) -> np.ndarray:
-    """Returns of u = -K s (full state, noise-free) from each start row, eq. 67 rewards."""
+def state_feedback_episodes(plant: CartPole, K, starts, horizon: int):
+    """Noise-free episodes of u = -K s (full state) from each start row.
+
+    Returns
+    -------
+    returns : ndarray, shape (N,)
+        Eq. 67 rewards summed; after a failure every remaining step counts -1.
+    failed : ndarray of bool, shape (N,)
+    final_state : ndarray, shape (N, 4)
+        State at the failure, or after the last step.
+    """
     starts = np.atleast_2d(np.asarray(starts, dtype=float))
     n = starts.shape[0]
     batch = plant.batch(n)
@@ -255,10 +264,19 @@ def run_state_feedback(plant: CartPole, K, starts, horizon: int) -> np.ndarray:
     K = np.asarray(K, dtype=float).reshape(1, 4)
     total = np.zeros(n)
     active = np.ones(n, dtype=bool)
+    final = np.zeros((n, 4))
     for t in range(horizon):
         u = -(batch.state() @ K.T)[:, 0]
         batch.apply(np.where(active, u, 0.0))
         out = batch.outcome()
         total += np.where(active, out.reward, -1.0)
+        ended = active & out.done
+        final[ended] = batch.state()[ended]
         active &= ~out.done
-    return total
+    final[active] = batch.state()[active]
+    return total, ~active, final
+
+
+def run_state_feedback(plant: CartPole, K, starts, horizon: int) -> np.ndarray:
+    """Returns of u = -K s (full state, noise-free) from each start row, eq. 67 rewards."""
+    return state_feedback_episodes(plant, K, starts, horizon)[0]
