@@ -123,6 +123,12 @@ def analysis_section(an: dict) -> list:
         out.append(f"- Steps the {v} learner took: |step| {_range(st['step_norm'])}; their component along the most "
                    f"sensitive direction of the final policy {_range(st['along_final_direction'])}, along that of "
                    f"the imitation {_range(st['along_imitation_direction'])}.")
+        distance = an["sensitivity"].get(v, {}).get("norm", {})
+        if st["step_norm"].get("max") is not None and distance.get("median"):
+            ratio = st["step_norm"]["max"] / distance["median"]
+            out.append(f"  The largest {v} step is {ratio:.2g} times the median distance of its final policies to "
+                       f"instability ({'larger' if ratio > 1 else 'smaller'}: a single step "
+                       f"{'can' if ratio > 1 else 'cannot'} cross it when taken along the most sensitive direction).")
     roa = an["region_of_attraction"]
     fractions = ", ".join(f"{k} {v:.0%}" for k, v in roa["fraction"].items())
     out += [f"- Region of attraction ({roa['grid'][0]} x {roa['grid'][1]} starts): {fractions} of the grid.", "",
