@@ -86,27 +86,36 @@ def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, di
     summary["linear_prediction"] = prediction
     summary["long_horizon"] = {"steps": cfg.long_horizon, "disturbance": list(cfg.disturbance), **long_horizon}
 
-    groups = {"imitation": [theta0], **{v: list(t) for v, t in finals.items()}}
+    groups = {"imitation": [theta0], **{f"{v}_final": list(t) for v, t in finals.items()}}
     margins = {g: [za.loop_margins(plant_ss, exp.controller, th) for th in thetas] for g, thetas in groups.items()}
     margins["lqr"] = [za.lqr_loop_margins(plant_ss, K)]
     keys = [k for k, val in margins["imitation"][0].items() if np.isscalar(val) and not isinstance(val, str)]
     summary["margins"] = {g: {k: _summary([m[k] for m in ms]) for k in keys} for g, ms in margins.items()}
 
-    sensitivity, steps = {}, {}
-    for g, thetas in groups.items():
-        changes = [za.destabilising_change(plant_ss, exp.controller, th) for th in thetas]
-        sensitivity[g] = {"norm": _summary([c["norm"] for c in changes]),
-                          "relative": _summary([c["relative"] for c in changes])}
-        if g in histories:
-            h = histories[g]
-            step = np.diff(h["theta"], axis=1)                       # (runs, U, d): the steps taken
-            along = [np.abs(za.step_components(c["direction"], step[i])) for i, c in enumerate(changes)]
-            initial_change = za.destabilising_change(plant_ss, exp.controller, theta0)
-            from_start = np.abs(za.step_components(initial_change["direction"], step.reshape(-1, step.shape[-1])))
-            steps[g] = {"step_norm": _summary(h["step_norm"]), "along_final_direction": _summary(np.concatenate(along)),
-                        "along_imitation_direction": _summary(from_start)}
+    # The smallest change (2-norm) along the most sensitive direction that moves the spectral radius to 1:
+    # destabilising for a linearly stable policy, stabilising (``crossed``) for an unstable one.
+    changes = {g: [za.destabilising_change(plant_ss, exp.controller, th) for th in thetas]
+               for g, thetas in groups.items()}
+    sensitivity = {}
+    for g, cs in changes.items():
+        stable = [c for c in cs if not c["crossed"]]
+        unstable = [c for c in cs if c["crossed"]]
+        sensitivity[g] = {"policies": len(cs), "linearly_stable": len(stable),
+                          "norm": _summary([c["norm"] for c in stable]),
+                          "relative": _summary([c["relative"] for c in stable]),
+                          "stabilising_norm": _summary([c["norm"] for c in unstable])}
     summary["sensitivity"] = sensitivity
+    imitation_direction = changes["imitation"][0]["direction"]
+    steps, step_norm = {}, {}
+    for v, h in histories.items():
+        step = np.diff(h["theta"], axis=1)                       # (runs, U, d): the steps taken
+        along = [np.abs(za.step_components(c["direction"], step[i])) for i, c in enumerate(changes[f"{v}_final"])]
+        steps[v] = {"step_norm": _summary(h["step_norm"]), "along_final_direction": _summary(np.concatenate(along)),
+                    "along_imitation_direction": _summary(np.abs(za.step_components(
+                        imitation_direction, step.reshape(-1, step.shape[-1]))))}
+        step_norm[v] = {"median": steps[v]["step_norm"]["median"], "max": steps[v]["step_norm"]["max"]}
     summary["steps"] = steps
+    summary["step_norm"] = step_norm
 
     grid = exp.cfg.analyse.roa
     starts = grid.starts()

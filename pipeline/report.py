@@ -117,18 +117,22 @@ def analysis_section(an: dict) -> list:
                    f"{pick('phase_margin_deg')} deg; delay margin {pick('delay_margin_periods')} control periods; "
                    f"disk margin alpha {pick('disk_margin_alpha')}.")
     for group, sens in an["sensitivity"].items():
-        out.append(f"- Smallest destabilising parameter change, {group}: |d theta| {_range(sens['norm'])}, relative "
-                   f"to |theta| {_range(sens['relative'])}.")
+        line = (f"- Smallest destabilising parameter change, {group} ({sens['linearly_stable']} of {sens['policies']} "
+                f"linearly stable): |d theta| {_range(sens['norm'])}, relative to |theta| {_range(sens['relative'])}")
+        if sens["policies"] > sens["linearly_stable"]:
+            line += (f"; the {sens['policies'] - sens['linearly_stable']} unstable ones need a stabilising change of "
+                     f"{_range(sens['stabilising_norm'])}")
+        out.append(line + ".")
+    reference = an["sensitivity"]["imitation"]["norm"].get("median")
     for v, st in an["steps"].items():
         out.append(f"- Steps the {v} learner took: |step| {_range(st['step_norm'])}; their component along the most "
                    f"sensitive direction of the final policy {_range(st['along_final_direction'])}, along that of "
                    f"the imitation {_range(st['along_imitation_direction'])}.")
-        distance = an["sensitivity"].get(v, {}).get("norm", {})
-        if st["step_norm"].get("max") is not None and distance.get("median"):
-            ratio = st["step_norm"]["max"] / distance["median"]
-            out.append(f"  The largest {v} step is {ratio:.2g} times the median distance of its final policies to "
-                       f"instability ({'larger' if ratio > 1 else 'smaller'}: a single step "
-                       f"{'can' if ratio > 1 else 'cannot'} cross it when taken along the most sensitive direction).")
+        if reference and st["step_norm"].get("median") is not None:
+            out.append(f"  Against the imitation's distance to instability ({reference:.3g}): the median {v} step is "
+                       f"{st['step_norm']['median'] / reference:.2g} times it, the largest "
+                       f"{st['step_norm']['max'] / reference:.2g} times; along the imitation's most sensitive direction "
+                       f"the largest step component is {st['along_imitation_direction']['max'] / reference:.2g} times it.")
     roa = an["region_of_attraction"]
     fractions = ", ".join(f"{k} {v:.0%}" for k, v in roa["fraction"].items())
     out += [f"- Region of attraction ({roa['grid'][0]} x {roa['grid'][1]} starts): {fractions} of the grid.", "",
