@@ -91,7 +91,7 @@ def spectral_radius_over_updates(radius: dict, labels: dict):
     ax.axhline(1.0, color="k", linestyle="--", linewidth=1, label="stability limit |z| = 1")
     ax.set_xlabel("parameter update")
     ax.set_ylabel("spectral radius of the linearised closed loop")
-    ax.set_title("Cart-pole: closed-loop spectral radius (plant linearised upright, both z-policies)")
+    ax.set_title("Cart-pole: spectral radius of the closed loop (plant linearised upright)")
     ax.legend(fontsize=7)
     fig.tight_layout()
     return fig

@@ -98,6 +98,21 @@ cartpole:
       high: 0.1
       count: 2
     horizon: 250
+  analyse:
+    long_horizon: 500
+    disturbance:
+    - 0.01
+    - 0.001
+    roa:
+      positions:
+        low: -2.0
+        high: 2.0
+        count: 5
+      angles:
+        low: -0.4
+        high: 0.4
+        count: 5
+      horizon: 250
 robot:
   plant:
     robot_mass: 30.0
