@@ -20,11 +20,12 @@ NAMES = {"reg": "regularised", "unreg": "unregularised"}
 
 
 def _summary(values) -> dict:
-    """median, min, max of the finite values (None when there are none)."""
+    """median, min, max of the finite values, and their number (only the number when there are none:
+    metrics hold finite numbers only)."""
     v = np.asarray(values, float)
     v = v[np.isfinite(v)]
     if not v.size:
-        return {"median": None, "min": None, "max": None, "finite": 0}
+        return {"finite": 0}
     return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()), "finite": int(v.size)}
 
 
@@ -51,8 +52,8 @@ def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, di
     plant_ss = za.linearise_plant(exp.plant)
     theta0 = np.asarray(initial["theta"], float)
     K = np.asarray(anchor["gain"], float).reshape(1, 4)
-    arrays, summary = {}, {"linearisation": {"state": ["x", "angle", "x_dot", "angle_dot"], "output": ["x", "angle"],
-                                             "dt": exp.plant.control_period}}
+    # linearised state (x, angle, x_dot, angle_dot), outputs (x, angle): zpolicy.analysis.linearise_plant
+    arrays, summary = {}, {"linearisation": {"dt": exp.plant.control_period}}
     arrays["plant_A"], arrays["plant_B"] = np.asarray(plant_ss.A), np.asarray(plant_ss.B)
 
     rho = {"imitation": float(za.closed_loop_spectral_radius(plant_ss, exp.controller, theta0)),
@@ -113,7 +114,7 @@ def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, di
         steps[v] = {"step_norm": _summary(h["step_norm"]), "along_final_direction": _summary(np.concatenate(along)),
                     "along_imitation_direction": _summary(np.abs(za.step_components(
                         imitation_direction, step.reshape(-1, step.shape[-1]))))}
-        step_norm[v] = {"median": steps[v]["step_norm"]["median"], "max": steps[v]["step_norm"]["max"]}
+        step_norm[v] = {k: steps[v]["step_norm"][k] for k in ("median", "max") if k in steps[v]["step_norm"]}
     summary["steps"] = steps
     summary["step_norm"] = step_norm
 

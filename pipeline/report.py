@@ -128,7 +128,7 @@ def analysis_section(an: dict) -> list:
         out.append(f"- Steps the {v} learner took: |step| {_range(st['step_norm'])}; their component along the most "
                    f"sensitive direction of the final policy {_range(st['along_final_direction'])}, along that of "
                    f"the imitation {_range(st['along_imitation_direction'])}.")
-        if reference and st["step_norm"].get("median") is not None:
+        if reference and "median" in st["step_norm"] and "max" in st["along_imitation_direction"]:
             out.append(f"  Against the imitation's distance to instability ({reference:.3g}): the median {v} step is "
                        f"{st['step_norm']['median'] / reference:.2g} times it, the largest "
                        f"{st['step_norm']['max'] / reference:.2g} times; along the imitation's most sensitive direction "
