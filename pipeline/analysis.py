@@ -29,14 +29,6 @@ def _summary(values) -> dict:
     return {"median": float(np.median(v)), "min": float(v.min()), "max": float(v.max()), "finite": int(v.size)}
 
 
-def _success(exp, thetas, starts, horizon) -> np.ndarray:
-    """The generalisation rule (no failure, final state in the target) for every theta row from every start."""
-    runs, n = thetas.shape[0], starts.shape[0]
-    ep = evaluate(exp.plant, exp.controller, np.repeat(thetas, n, axis=0), np.tile(starts, (runs, 1)), horizon,
-                  nthread=2)
-    return (~ep.failed & in_target(exp.cfg.plant, ep.final_state)).reshape(runs, n)
-
-
 def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, dict]:
     """``(summary, arrays)``: the contents of analysis.json and analysis.npz.
 
@@ -131,7 +123,7 @@ def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, di
         picks["unreg_median"] = finals["unreg"][order["unreg"][len(order["unreg"]) // 2]]
     roa = {}
     for name, th in picks.items():
-        ok = _success(exp, th[None], starts, grid.horizon)[0]
+        ok = exp.generalise(th[None], grid)["success"][0]
         arrays[f"roa_{name}"] = ok.reshape(grid.angles.count, grid.positions.count)
         roa[name] = float(ok.mean())
     _, failed, final = state_feedback_episodes(exp.plant, K, starts, grid.horizon)

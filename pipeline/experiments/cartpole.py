@@ -161,16 +161,17 @@ class CartPoleExperiment(Experiment):
         ret = float(run_state_feedback(self.plant, K, [start], a.horizon)[0])
         return {"gain": K, "q": a.q, "r": a.r, "return": ret, "horizon": a.horizon}
 
-    def generalise(self, thetas: np.ndarray) -> dict:
-        """Every final theta (runs, d) from every start of the grid.
+    def generalise(self, thetas: np.ndarray, grid: GeneraliseConfig | None = None) -> dict:
+        """Every theta row (runs, d) from every start of ``grid`` (default ``generalise``).
 
-        Success: no failure within ``generalise.horizon`` steps and the final state in
+        Success: no failure within ``grid.horizon`` steps and the final state in
         the target region of eq. 67 (:func:`zpolicy.plants.cartpole.in_target`).
         """
-        starts = self.cfg.generalise.starts()
+        grid = grid or self.cfg.generalise
+        starts = grid.starts()
         runs, n_starts = thetas.shape[0], starts.shape[0]
         ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
-                      self.cfg.generalise.horizon, nthread=2)
+                      grid.horizon, nthread=2)
         success = (~ep.failed & in_target(self.cfg.plant, ep.final_state)).reshape(runs, n_starts)
         return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
                 "successes": int(success.sum()), "attempts": int(success.size),
