@@ -16,6 +16,7 @@ variant: null    # which of <exp>.learners the train stage trains; null: the fir
 in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null: none (hand runs)
 out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
 timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
+resume: false    # with -m and an existing hydra.sweep.dir: keep the complete jobs, rerun the others
 
 hydra:
   run:

@@ -27,6 +27,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from pipeline.io import atomic_write
 from pipeline.sweeps import discover, tables
 from pipeline.sweeps.figure import sweep_figure
 
@@ -58,7 +59,7 @@ def aggregate(sweep_dir, name: str, out_root, x=None, hue=None,
     x, hue = tables.choose_axes(table, swept, x, hue)
     out.mkdir(parents=True, exist_ok=True)
     tables.write_csv(table, out / "table.csv")
-    (out / "table.md").write_text(tables.markdown(name, sweep_dir, jobs, table, swept, fixed, x, hue))
+    atomic_write(out / "table.md", tables.markdown(name, sweep_dir, jobs, table, swept, fixed, x, hue).encode())
     sweep_figure(out / "figure.png", name, jobs, table, x, hue)
     return out, jobs
 

@@ -19,8 +19,9 @@ from functools import cached_property
 from pathlib import Path
 
 from pipeline import experiments
+from zpolicy import lifeline
 from pipeline.config import ConfigError, RunConfig, plain, typed
-from pipeline.io import Folder, json_bytes
+from pipeline.io import Folder, atomic_write, json_bytes
 
 ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
@@ -121,6 +122,7 @@ class Run:
     out: Folder
     inputs: Folder | None
     timings: Path | None
+    job: dict | None = None  # a sweep job's number and overrides (None outside a multirun)
 
     @cached_property
     def experiment(self):
@@ -192,8 +194,11 @@ def stage(name: str, outputs):
             if not logging.getLogger().handlers:
                 logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
             start = time.perf_counter()
+            lifeline.watch_parent()  # no orphan when dvc, a launcher or the shell dies
             try:
                 run = _prepare(name, outputs, cfg)
+                if run is None:
+                    return  # a resumed sweep's job that had finished
                 fn(run)
             except ConfigError as err:
                 _fail(f"error: {_as_typed(str(err), _TYPED_AS)}", 2)
@@ -202,6 +207,8 @@ def stage(name: str, outputs):
                     raise
                 _fail(f"error: {name}: {err} (HYDRA_FULL_ERROR=1 shows the traceback)", 1)
             _record_time(run, time.perf_counter() - start)
+            if run.job is not None:
+                _write_job(run.out.root, run.job, complete=True)
 
         task.__name__ = fn.__name__
         task.__doc__ = fn.__doc__
@@ -233,15 +240,80 @@ def _fail(message: str, status: int):
     raise SystemExit(status)
 
 
-def _prepare(name: str, outputs, cfg) -> Run:
+def _prepare(name: str, outputs, cfg) -> Run | None:
     run_cfg, sections = load(cfg)
     exp_cls = experiments.get(run_cfg.exp)
     declared = outputs(exp_cls) if callable(outputs) else outputs
     out = _output_folder(run_cfg, declared)
+    job = _sweep_job(run_cfg)
+    if job is not None and not resume_job(out, job, run_cfg.resume):
+        return None
     out.check_fresh()
+    if job is not None:
+        _write_job(out.root, job, complete=False)
     inputs = Folder(Path(run_cfg.in_dir), hint="run `dvc repro` first") if run_cfg.in_dir else None
     timings = Path(run_cfg.timings) if run_cfg.timings else None
-    return Run(name, run_cfg, sections, plain(cfg), out, inputs, timings)
+    return Run(name, run_cfg, sections, plain(cfg), out, inputs, timings, job)
+
+
+# ------------------------------------------------------------------------------------------ sweep jobs
+JOB_RECORD = "job.json"  # in each sweep job's directory: its overrides, and whether it finished
+
+
+def _sweep_job(run_cfg: RunConfig) -> dict | None:
+    """The job's identity when this is a job of a Hydra multirun writing into its job directory."""
+    if run_cfg.out_dir is not None:
+        return None
+    from hydra.core.hydra_config import HydraConfig
+    from hydra.types import RunMode
+
+    hc = HydraConfig.get()
+    if hc.mode != RunMode.MULTIRUN:
+        return None
+    from pipeline.callbacks import without_resume
+
+    return {"num": int(hc.job.num), "overrides": without_resume(hc.overrides.task)}
+
+
+def _write_job(folder: Path, job: dict, complete: bool) -> None:
+    atomic_write(Path(folder) / JOB_RECORD, json_bytes({**job, "complete": complete}))
+
+
+def resume_job(out: Folder, job: dict, resume: bool) -> bool:
+    """Whether a sweep job runs: False when resuming and its directory holds its complete result.
+
+    A job directory records the job's overrides when it starts and marks them complete when it
+    finished (``job.json``). When resuming, a complete job with the same overrides and all of
+    its outputs is kept; an incomplete one has its partial outputs (which it wrote itself)
+    removed and runs again. A directory whose record names other overrides, or that holds
+    outputs with no record, is refused: its results were not produced by this job.
+    """
+    record_path = out.root / JOB_RECORD
+    present = [n for n in out.declared or () if (out.root / n).exists()]
+    if not record_path.exists():
+        if present:
+            raise FileExistsError(f"{out.root} holds {', '.join(present)} but no {JOB_RECORD}: not written by this "
+                                  "sweep's job; remove them or resume elsewhere")
+        return True
+    if not resume:
+        return True  # fresh sweep: check_fresh refuses anything already there
+    try:
+        record = json.loads(record_path.read_text())
+        old, complete = list(record["overrides"]), bool(record["complete"])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f"{record_path} is unreadable ({err}); remove the job directory {out.root} to rerun it") \
+            from None
+    if sorted(old) != sorted(job["overrides"]):
+        raise ValueError(f"{out.root} holds the job {' '.join(old)}, but job {job['num']} of this sweep is "
+                         f"{' '.join(job['overrides'])}; the sweep changed: start it in a new directory")
+    if complete and len(present) == len(out.declared or ()):
+        log.info("job %d (%s): complete, kept", job["num"], " ".join(old))
+        return False
+    for name in present:
+        (out.root / name).unlink()
+    log.info("job %d (%s): %s, running it again", job["num"], " ".join(old),
+             "outputs missing" if complete else "did not finish")
+    return True
 
 
 def _as_typed(text: str, typed_as: dict) -> str:
@@ -264,9 +336,9 @@ def _record_time(run: Run, seconds: float) -> None:
     record = {"stage": label, "seconds": round(seconds, 3), "finished": finished}
     if run.timings is not None:
         run.timings.mkdir(parents=True, exist_ok=True)
-        (run.timings / f"{label}.json").write_bytes(json_bytes(record))
+        atomic_write(run.timings / f"{label}.json", json_bytes(record))
     elif run.config.out_dir is None:
-        (run.out.root / "timings.json").write_bytes(json_bytes(record))
+        atomic_write(run.out.root / "timings.json", json_bytes(record))
 
 
 def read_timings(folder: Path) -> list[dict]:

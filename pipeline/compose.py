@@ -15,6 +15,7 @@ from omegaconf import OmegaConf
 
 from pipeline.app import CONF, ROOT, load
 from pipeline.config import ConfigError
+from pipeline.io import atomic_write
 
 
 def compose(overrides=()) -> str:
@@ -52,8 +53,7 @@ def main(argv=None) -> int:
             return 1
         print(f"{args.output} matches conf/")
         return 0
-    with open(args.output, "w") as fh:
-        fh.write(text)
+    atomic_write(args.output, text.encode())
     print(f"wrote {args.output}")
     return 0
 

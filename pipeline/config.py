@@ -185,6 +185,7 @@ class RunConfig:
     in_dir: Optional[str]
     out_dir: Optional[str]
     timings: Optional[str]
+    resume: bool
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

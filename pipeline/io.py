@@ -10,13 +10,126 @@ leaves either the whole file or none.
 
 from __future__ import annotations
 
+import fnmatch
 import io
 import json
+import math
 import os
 import zipfile
+import zlib
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# What a stage may rely on in each file it reads, by the name it is read under (shell patterns):
+# JSON files: field -> kind ("number", "int", "numbers", "list", "mapping"); .npz files: array names.
+JSON_FIELDS = {
+    "initial.json": {"theta": "numbers", "degrees": "ints", "policies": "list", "imitated_return": "number"},
+    "demo.json": {"return": "number"},
+    "anchor.json": {"return": "number", "gain": "numbers"},
+    "generalise.json": {"variants": "mapping", "starts": "list"},
+    "evaluate.json": {"initial": "mapping", "final": "mapping", "trials": "int"},
+    "analysis.json": {"closed_loop_spectral_radius": "mapping", "region_of_attraction": "mapping"},
+    "train/*/summary.json": {"learner": "mapping", "eval_reward_final": "numbers", "runs": "int"},
+    "metrics/*.json": {},  # every value a finite number (see check_metrics)
+}
+NPZ_FIELDS = {
+    "demo.npz": ("e", "u_parts", "u", "alive"),
+    "analysis.npz": ("roa_positions", "roa_angles"),
+    "train/*/history.npz": None,  # a zpolicy.learn.History: all of its fields, see Folder.npz
+}
+# History fields that are finite in every history the learner writes
+_FINITE_HISTORY = ("theta", "trial_reward", "eval_reward", "spectral_radius", "step_norm", "step_scale")
+
+
+class CorruptFileError(ValueError):
+    """A pipeline file that exists but cannot be used: unreadable, or a field missing or malformed."""
+
+
+@lru_cache(maxsize=None)
+def _lock_outs(lock: Path, mtime: float) -> tuple:
+    """(stage, out path) pairs of ``dvc.lock``."""
+    import yaml
+
+    try:
+        stages = (yaml.safe_load(lock.read_text()) or {}).get("stages", {})
+    except (OSError, ValueError, yaml.YAMLError):
+        return ()
+    return tuple((name, out["path"]) for name, st in stages.items() for out in (st or {}).get("outs", []) or ())
+
+
+def regenerate_hint(path: Path) -> str:
+    """How to regenerate ``path``: the ``dvc repro`` target whose outputs hold it, from ``dvc.lock``."""
+    path = Path(path).resolve()
+    lock = ROOT / "dvc.lock"
+    try:
+        rel = path.relative_to(ROOT).as_posix()
+    except ValueError:
+        rel = None
+    if rel is not None and lock.exists():
+        for stage, out in _lock_outs(lock, lock.stat().st_mtime):
+            if rel == out or rel.startswith(out.rstrip("/") + "/"):
+                return f"`dvc repro {stage}` regenerates it"
+    return "rerun the stage that wrote it"
+
+
+def _schema(table: dict, name: str):
+    for pattern, fields in table.items():
+        if fnmatch.fnmatch(name, pattern):
+            return pattern, fields
+    return None, None
+
+
+def _kind_ok(value, kind: str) -> bool:
+    def number(v):
+        return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+
+    if kind == "number":
+        return number(value)
+    if kind == "int":
+        return isinstance(value, int) and not isinstance(value, bool)
+    if kind == "numbers":
+        flat = np.asarray(value, dtype=object).ravel() if isinstance(value, list) else None
+        return flat is not None and all(number(v) for v in flat)
+    if kind == "ints":
+        return isinstance(value, list) and all(isinstance(v, int) and not isinstance(v, bool) for v in value)
+    if kind == "list":
+        return isinstance(value, list)
+    if kind == "mapping":
+        return isinstance(value, dict)
+    raise ValueError(f"unknown field kind {kind!r}")
+
+
+_KIND_TEXT = {"number": "a finite number", "int": "an integer", "numbers": "a list of finite numbers",
+              "ints": "a list of integers", "list": "a list", "mapping": "a mapping"}
+
+
+def non_finite_entries(data, prefix: str = "") -> list[str]:
+    """Keys (dotted, list items by index) of every NaN, inf or null in nested JSON-like ``data``."""
+    bad = []
+    if isinstance(data, dict):
+        for k, v in data.items():
+            bad += non_finite_entries(v, f"{prefix}{k}.")
+    elif isinstance(data, (list, tuple)):
+        for i, v in enumerate(data):
+            bad += non_finite_entries(v, f"{prefix}{i}.")
+    elif isinstance(data, np.ndarray):
+        bad += non_finite_entries(data.tolist(), prefix)
+    elif data is None or (isinstance(data, (float, np.floating)) and not math.isfinite(data)):
+        bad.append(prefix.rstrip("."))
+    return bad
+
+
+def check_metrics(name: str, data: dict) -> None:
+    """A metrics file holds finite numbers only: raise ValueError naming every key that is not."""
+    bad = non_finite_entries(data)
+    if bad:
+        shown = ", ".join(bad[:8]) + (f" and {len(bad) - 8} more" if len(bad) > 8 else "")
+        raise ValueError(f"{name}: metric(s) {shown} are not finite numbers (NaN, inf or null); a metric must be "
+                         "a finite number")
 
 # Zip entries of .npz files get this fixed timestamp (numpy's savez stamps the wall clock),
 # so the same arrays always give the same bytes and the same DVC hash.
@@ -41,6 +154,23 @@ def jsonable(obj):
     if isinstance(obj, complex):
         return [obj.real, obj.imag]
     return obj
+
+
+def atomic_write(path, data: bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``:
+    a reader (or a killed writer) sees the old file or the whole new one, never a part."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    try:
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    return path
 
 
 def json_bytes(data: dict) -> bytes:
@@ -86,21 +216,60 @@ class Folder:
             raise FileNotFoundError(f"{path} is missing{'; ' + self.hint if self.hint else ''}")
         return path
 
+    def corrupt(self, name: str, what: str) -> CorruptFileError:
+        """The error for input ``name``: the file, what is wrong with it, and how to regenerate it."""
+        path = self.root / name
+        return CorruptFileError(f"{path} {what}; {regenerate_hint(path)}")
+
     def json(self, name: str) -> dict:
+        """A JSON input, its fields checked against :data:`JSON_FIELDS`."""
         path = self.path(name)
         try:
-            return json.loads(path.read_text())
+            data = json.loads(path.read_bytes().decode("utf-8"))
+        except UnicodeDecodeError as err:
+            raise self.corrupt(name, f"is not UTF-8 text ({err.reason} at byte {err.start})") from None
         except ValueError as err:
-            raise ValueError(f"{path} is not valid JSON ({err}); rerun the stage that writes it") from None
+            raise self.corrupt(name, f"is not valid JSON ({err})") from None
+        except OSError as err:
+            raise self.corrupt(name, f"cannot be read ({err.strerror})") from None
+        if not isinstance(data, dict):
+            raise self.corrupt(name, f"holds a JSON {type(data).__name__}, not an object")
+        pattern, fields = _schema(JSON_FIELDS, name)
+        for field, kind in (fields or {}).items():
+            if field not in data:
+                raise self.corrupt(name, f"has no field {field!r}")
+            if not _kind_ok(data[field], kind):
+                raise self.corrupt(name, f"field {field!r} is not {_KIND_TEXT[kind]}")
+        if pattern == "metrics/*.json":
+            bad = non_finite_entries(data)
+            if bad:
+                raise self.corrupt(name, f"has non-finite metric(s) {', '.join(bad[:8])}")
+        return data
 
     def npz(self, name: str) -> dict:
+        """An .npz input, every array read (so a damaged entry shows here), its names checked against
+        :data:`NPZ_FIELDS`; a history is checked as a :class:`zpolicy.learn.History`."""
         path = self.path(name)
         try:
             with np.load(path, allow_pickle=False) as data:
-                return {k: data[k] for k in data.files}
-        except (OSError, ValueError, zipfile.BadZipFile) as err:
-            raise ValueError(f"{path} is not a readable .npz file ({err}); rerun the stage that writes it") \
-                from None
+                arrays = {k: data[k] for k in data.files}
+        except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+            raise self.corrupt(name, f"is not a readable .npz file ({type(err).__name__}: {err})") from None
+        pattern, fields = _schema(NPZ_FIELDS, name)
+        if pattern == "train/*/history.npz":
+            from zpolicy.learn import History
+
+            try:
+                History.from_arrays(arrays)
+            except ValueError as err:
+                raise self.corrupt(name, f"is not a learning history ({err})") from None
+            for field in _FINITE_HISTORY:
+                if not np.all(np.isfinite(arrays[field])):
+                    raise self.corrupt(name, f"field {field!r} holds NaN or inf")
+        for field in fields or ():
+            if field not in arrays:
+                raise self.corrupt(name, f"has no array {field!r}")
+        return arrays
 
     # ----------------------------------------------------------------- outputs
     def check_fresh(self) -> None:
@@ -122,16 +291,12 @@ class Folder:
         return path
 
     def write_bytes(self, name: str, data: bytes) -> Path:
-        path = self._target(name)
-        tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-        try:
-            tmp.write_bytes(data)
-            os.replace(tmp, path)
-        finally:
-            tmp.unlink(missing_ok=True)
-        return path
+        return atomic_write(self._target(name), data)
 
     def write_json(self, name: str, data: dict) -> Path:
+        """JSON output; a metrics file (``metrics/*.json``) must hold finite numbers only."""
+        if fnmatch.fnmatch(name, "metrics/*.json"):
+            check_metrics(str(self.root / name), data)
         return self.write_bytes(name, json_bytes(data))
 
     def write_npz(self, name: str, arrays: dict) -> Path:

@@ -78,3 +78,50 @@ def below_start(eval_reward) -> np.ndarray:
     """
     eval_reward = _as_runs_by_updates(eval_reward)
     return ~(eval_reward[:, -1] >= eval_reward[:, 0])
+
+
+def learning_faults(h) -> dict:
+    """What went wrong during learning, from a history (``History.arrays()`` or a loaded history.npz).
+
+    Returns finite numbers only (the metrics files hold no NaN):
+
+    ``diverged_trials``
+        Episodes (exploring trials and evaluations) that diverged.
+    ``excluded_trials``
+        Exploring trials left out of an update's estimate (diverged, or non-finite scores).
+    ``skipped_updates``
+        Updates that took no step: fewer than two usable trials, or the estimate or the step
+        overflowed (``History.method`` says which).
+    ``runs_with_skipped_updates``
+    ``unstable_policy_rounds``
+        Rounds (run x update) whose policy has a pole on or outside the unit circle.
+    ``runs_unstable_at_end``
+        Runs whose final policy is unstable.
+    ``max_spectral_radius``, ``final_spectral_radius_max``
+        Largest pole magnitude over all rounds, and over the final policies.
+    """
+    from zpolicy.learn import SKIPPED
+
+    skipped = np.isin(np.asarray(h["method"]), SKIPPED)
+    radius = np.asarray(h["spectral_radius"], float)
+    return {
+        "diverged_trials": int(np.sum(h["diverged"])),
+        "excluded_trials": int(np.sum(h["excluded"])),
+        "skipped_updates": int(skipped.sum()),
+        "runs_with_skipped_updates": int(skipped.any(axis=1).sum()) if skipped.ndim == 2 else 0,
+        "unstable_policy_rounds": int(np.sum(radius >= 1.0)),
+        "runs_unstable_at_end": int(np.sum(radius[:, -1] >= 1.0)),
+        "max_spectral_radius": float(radius.max()),
+        "final_spectral_radius_max": float(radius[:, -1].max()),
+    }
+
+
+def mean_over_taken(values, method) -> float:
+    """Mean of a per-update diagnostic (lam, step norm) over the updates that were not skipped; 0 if none."""
+    from zpolicy.learn import SKIPPED
+
+    values = np.asarray(values, float)
+    taken = ~np.isin(np.asarray(method), SKIPPED)
+    if taken.all():
+        return float(values.mean()) if values.size else 0.0
+    return float(values[taken].mean()) if taken.any() else 0.0

@@ -15,7 +15,7 @@ import logging
 
 import numpy as np
 
-from pipeline import app
+from pipeline import app, metrics
 
 OUTPUTS = ("history.npz", "summary.json")
 log = logging.getLogger(__name__)
@@ -47,11 +47,19 @@ def main(run: app.Run) -> None:
         "eval_reward_min": ev[:, 1:].min(axis=1) if ev.shape[1] > 1 else ev[:, 0],
         "guard_events": int((hist.guard > 0).sum()),
         "estimator_methods": {str(k): int(v) for k, v in zip(*np.unique(hist.method, return_counts=True))},
-        "diverged_trials": int(hist.diverged.sum()),
+        **metrics.learning_faults(hist.arrays()),
+        "skipped_updates_per_run": hist.skipped.sum(axis=1),
+        "final_spectral_radius": hist.spectral_radius[:, -1],
     }
     run.out.write_json("summary.json", summary)
     log.info("%s %s: eval reward initial %.1f, final %.1f +- %.1f -> %s", exp.name, variant, ev[:, 0].mean(),
              ev[:, -1].mean(), ev[:, -1].std(), run.out.root)
+    faults = metrics.learning_faults(hist.arrays())
+    if faults["skipped_updates"] or faults["runs_unstable_at_end"]:
+        log.warning("warning: %d update(s) skipped in %d run(s) (%d trial(s) excluded, %d diverged); %d run(s) end "
+                    "with an unstable policy (largest pole radius %.3g)", faults["skipped_updates"],
+                    faults["runs_with_skipped_updates"], faults["excluded_trials"], faults["diverged_trials"],
+                    faults["runs_unstable_at_end"], faults["final_spectral_radius_max"])
 
 
 if __name__ == "__main__":

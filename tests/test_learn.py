@@ -203,8 +203,9 @@ def history(setup):
 
 
 def test_history_shapes_and_field_order(history):
-    names = ["theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged", "lam",
-             "grad_norm", "cond", "rank", "step_norm", "guard", "step_scale", "method", "seed_index"]
+    names = ["theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
+             "spectral_radius", "lam", "grad_norm", "cond", "rank", "excluded", "step_norm", "guard",
+             "step_scale", "method", "seed_index"]
     arrays = history.arrays()
     assert list(arrays) == names
     assert history.n_runs == 3 and history.n_updates == 2

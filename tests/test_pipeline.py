@@ -443,7 +443,7 @@ def test_hand_run_writes_only_into_its_run_dir(hand_run):
     res, run_dir, changes = hand_run
     assert res.returncode == 0, res.stderr
     assert changes == {}, f"the hand run changed the repository: {changes}"
-    assert set(files_under(run_dir)) == {"demo.npz", "demo.json", "timings.json", "demonstrate.log", ".hydra",
+    assert set(files_under(run_dir)) == {"demo.npz", "demo.json", "timings.json", "demonstrate.log", ".claim", ".hydra",
                                          ".hydra/config.yaml", ".hydra/hydra.yaml", ".hydra/overrides.yaml"}
     summary = json.loads((run_dir / "demo.json").read_text())
     log = (run_dir / "demonstrate.log").read_text()

@@ -138,7 +138,8 @@ def score(eps, sigma, dmu, alive=None) -> np.ndarray:
         Standard deviation of the exploration, > 0.
     dmu : array_like, shape (n_trials, horizon, n_params)
     alive : array_like of bool, shape (n_trials, horizon), optional
-        Steps at which an action was taken; the score is zero elsewhere.
+        Steps at which an action was taken; the score is exactly zero elsewhere, whatever
+        ``dmu`` holds there (an unstable filter's derivatives may be inf).
 
     Returns
     -------
@@ -152,7 +153,8 @@ def score(eps, sigma, dmu, alive=None) -> np.ndarray:
         raise ValueError(f"dmu shape {dmu.shape} does not match eps shape {eps.shape} + (n_params,)")
     out = (eps / sigma**2)[..., None] * dmu
     if alive is not None:
-        out = out * np.asarray(alive, dtype=bool)[..., None]
+        # where(), not a product: a diverging filter's inf times a dead step's 0 would be NaN
+        out = np.where(np.asarray(alive, dtype=bool)[..., None], out, 0.0)
     return out
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 import concurrent.futures as cf
 import enum
 import multiprocessing as mp
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 
@@ -21,6 +22,7 @@ from . import streams as _streams
 from .controllers import SumController
 from .estimators import enac, reinforce
 from .learner_config import LearnerConfig
+from .lifeline import watch_parent
 from .rollout import rollout
 
 # LearnerConfig lives in its own module (the settings, validated once) and is part of this API.
@@ -28,7 +30,13 @@ __all__ = ["LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams",
            "train_parallel"]
 
 # History fields recorded per round (U+1 of them); the others are per update (U).
-_ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged")
+_ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
+                 "spectral_radius")
+
+# History.method of an update that was skipped (no step taken), by reason
+SKIPPED_DIVERGED = "diverged"  # fewer than two exploring trials stayed finite
+SKIPPED_OVERFLOW = "overflow"  # the estimate or the step overflowed (FloatingPointError)
+SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW)
 
 
 class GuardEvent(enum.IntEnum):
@@ -86,9 +94,16 @@ class History:
         The evaluation episode failed.
     diverged : ndarray of int, shape (S, U+1)
         Diverged episodes among the round's trials and evaluation.
+    spectral_radius : ndarray, shape (S, U+1)
+        Largest pole magnitude over the round's z-policies (>= 1: the policy itself is unstable).
     lam, grad_norm, cond : ndarray, shape (S, U)
-        Regularisation weight, gradient norm and condition number (see :class:`Estimate`).
+        Regularisation weight, gradient norm and condition number (see :class:`Estimate`);
+        NaN for a skipped update.
     rank : ndarray of int, shape (S, U)
+        Numerical rank of F (-1 for REINFORCE and for a skipped update).
+    excluded : ndarray of int, shape (S, U)
+        Exploring trials left out of the update's estimate: the episode diverged, or its
+        scores or rewards are not finite.
     step_norm : ndarray, shape (S, U)
         Length of the step taken, after cap, line-search scale and guard.
     guard : ndarray of int, shape (S, U)
@@ -96,7 +111,9 @@ class History:
     step_scale : ndarray, shape (S, U)
         Line-search scale kept (1 without line search).
     method : ndarray of str, shape (S, U)
-        The estimator's method (see :class:`Estimate`).
+        The estimator's method (see :class:`Estimate`), or why the update was skipped:
+        ``"diverged"`` (fewer than two finite exploring trials) or ``"overflow"`` (the
+        estimate or the step overflowed). A skipped update keeps theta.
     seed_index : ndarray of int, shape (S,)
         The run's index in the learning streams (:func:`seed_streams`).
     """
@@ -107,10 +124,12 @@ class History:
     trial_failures: np.ndarray
     eval_failed: np.ndarray
     diverged: np.ndarray
+    spectral_radius: np.ndarray
     lam: np.ndarray
     grad_norm: np.ndarray
     cond: np.ndarray
     rank: np.ndarray
+    excluded: np.ndarray
     step_norm: np.ndarray
     guard: np.ndarray
     step_scale: np.ndarray
@@ -126,6 +145,11 @@ class History:
     def n_updates(self) -> int:
         """U, the number of updates per run."""
         return int(self.lam.shape[1])
+
+    @property
+    def skipped(self) -> np.ndarray:
+        """(S, U) bool: the update was skipped (see ``method``)."""
+        return np.isin(self.method, SKIPPED)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Field name -> array, in field order (the order files are written in)."""
@@ -190,19 +214,33 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
     new_theta : ndarray
     step_norm : float
     guard_event : GuardEvent
+
+    Raises
+    ------
+    ValueError
+        If ``gradient`` is not finite (an estimator's failure must not become a NaN theta).
+    FloatingPointError
+        If the step overflows (a finite gradient so large that theta + step is not finite).
     """
     gradient = np.asarray(gradient, float)
-    if cfg.step_size == "kl":
-        if not (np.isfinite(fisher_quadratic) and fisher_quadratic > 0):
-            step = np.zeros_like(gradient)  # no information in F along w: no step
+    if not np.all(np.isfinite(gradient)):
+        raise ValueError("the gradient contains NaN or inf; no step can be taken")
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is checked for below
+        if cfg.step_size == "kl":
+            if not (np.isfinite(fisher_quadratic) and fisher_quadratic > 0):
+                step = np.zeros_like(gradient)  # no information in F along w: no step
+            else:
+                step = np.sqrt(2.0 * cfg.learning_rate / fisher_quadratic) * gradient
         else:
-            step = np.sqrt(2.0 * cfg.learning_rate / fisher_quadratic) * gradient
-    else:
-        step = cfg.learning_rate * gradient
-    norm = float(np.linalg.norm(step))
-    if cfg.max_step > 0 and norm > cfg.max_step:
-        step *= cfg.max_step / norm
-    step = step * scale  # line-search candidates scale the capped step
+            step = cfg.learning_rate * gradient
+        norm = _norm(step)
+        if cfg.max_step > 0 and norm > cfg.max_step:
+            step *= cfg.max_step / norm
+        step = step * scale  # line-search candidates scale the capped step
+        new = theta + step
+    if not (np.all(np.isfinite(step)) and np.all(np.isfinite(new))):
+        raise FloatingPointError(f"the step overflowed (|gradient| = {_norm(gradient):.3g}, "
+                                 f"step rule {cfg.step_size!r}, learning rate {cfg.learning_rate:g})")
     event = GuardEvent.NONE
     if cfg.guard != "off":
         limit = 1.0 - cfg.guard_margin
@@ -219,12 +257,46 @@ def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig,
     return theta + step, float(np.linalg.norm(step)), event
 
 
+def _norm(x: np.ndarray) -> float:
+    """|x|, also when |x|^2 overflows although x is finite."""
+    with np.errstate(over="ignore"):
+        norm = float(np.linalg.norm(x))
+    if np.isfinite(norm) or not np.all(np.isfinite(x)):
+        return norm
+    big = float(np.max(np.abs(x)))
+    return big * float(np.linalg.norm(x / big))
+
+
 def _estimate(cfg: LearnerConfig, dlogpi, rewards) -> Estimate:
     if cfg.estimator == "reinforce":
         res = reinforce(dlogpi, rewards)
         return Estimate(res.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce")
     res = enac(dlogpi, rewards, baseline=cfg.baseline, alpha=cfg.alpha, regulariser=cfg.regulariser)
     return Estimate(res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method)
+
+
+def _robust_estimate(cfg: LearnerConfig, controller, theta, ep, trials):
+    """The update's estimate from the exploring trials that stayed finite.
+
+    Returns ``(estimate, n_excluded)``; the estimate is the skip reason (a str) when fewer than
+    two trials are usable or the estimator overflowed. A diverged episode (non-finite control
+    or simulation), or one whose scores or rewards are not finite, is left out: its record
+    says nothing reliable about the gradient.
+    """
+    with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+        dlogpi = controller.scores(theta, ep.e[trials], ep.noise[trials], ep.applied[trials], ep.alive[trials])
+    rewards = ep.rewards[trials]
+    usable = ~ep.diverged[trials] & np.isfinite(dlogpi).all(axis=(1, 2)) & np.isfinite(rewards).all(axis=1)
+    n_usable = int(usable.sum())
+    excluded = usable.size - n_usable
+    if n_usable < 2:
+        return SKIPPED_DIVERGED, excluded
+    if excluded:
+        dlogpi, rewards = dlogpi[usable], rewards[usable]
+    try:
+        return _estimate(cfg, dlogpi, rewards), excluded
+    except FloatingPointError:
+        return SKIPPED_OVERFLOW, excluded
 
 
 def _tile(a, reps):
@@ -286,10 +358,12 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         "trial_failures": np.zeros((S, U + 1), int),
         "eval_failed": np.zeros((S, U + 1), bool),
         "diverged": np.zeros((S, U + 1), int),
+        "spectral_radius": np.zeros((S, U + 1)),
         "lam": np.zeros((S, U)),
         "grad_norm": np.zeros((S, U)),
         "cond": np.zeros((S, U)),
         "rank": np.zeros((S, U), int),
+        "excluded": np.zeros((S, U), int),
         "step_norm": np.zeros((S, U)),
         "guard": np.zeros((S, U), int),
         "step_scale": np.ones((S, U)),
@@ -315,6 +389,7 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         theta_rows = np.repeat(thetas, per_seed, axis=0)
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
+        radii = controller.spectral_radius(thetas)
         grads, quads = [], []
         for i in range(S):
             trials = slice(i * per_seed, i * per_seed + T)
@@ -325,11 +400,18 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
             hist["trial_failures"][i, k] = int(ep.failed[trials].sum())
             hist["eval_failed"][i, k] = bool(ep.failed[ev])
             hist["diverged"][i, k] = int(ep.diverged[i * per_seed : (i + 1) * per_seed].sum())
+            hist["spectral_radius"][i, k] = radii[i]
             if k == U:
                 continue
-            dlogpi = controller.scores(thetas[i], ep.e[trials], ep.noise[trials], ep.applied[trials],
-                                       ep.alive[trials])
-            est = _estimate(cfg, dlogpi, ep.rewards[trials])
+            est, excluded = _robust_estimate(cfg, controller, thetas[i], ep, trials)
+            hist["excluded"][i, k] = excluded
+            if isinstance(est, str):  # skipped: the reason
+                hist["method"][i, k] = est
+                hist["lam"][i, k] = hist["cond"][i, k] = hist["grad_norm"][i, k] = np.nan
+                hist["rank"][i, k] = -1
+                grads.append(None)
+                quads.append(np.nan)
+                continue
             hist["method"][i, k] = est.method
             grads.append(est.gradient)
             quads.append(est.fisher_quadratic)
@@ -341,7 +423,13 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         if cfg.step_rule == "line_search":
             scales = _line_search(plant, controller, search_batch, thetas, grads, quads, start, cfg, streams)
         for i in range(S):
-            new, norm, event = propose_step(controller, thetas[i], grads[i], cfg, scales[i], quads[i])
+            if grads[i] is None:
+                continue  # skipped: theta stays, step 0
+            try:
+                new, norm, event = propose_step(controller, thetas[i], grads[i], cfg, scales[i], quads[i])
+            except FloatingPointError:
+                hist["method"][i, k] = SKIPPED_OVERFLOW
+                continue
             hist["step_norm"][i, k], hist["guard"][i, k], hist["step_scale"][i, k] = norm, event, scales[i]
             thetas[i] = new
     hist["seed_index"] = np.asarray(seed_indices)
@@ -354,7 +442,12 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
     rows, noise, sensor_parts = [], np.zeros((S * C * L, H, controller.n_noise)), []
     for i, st in enumerate(streams):
         for j, c in enumerate(cfg.line_search_scales):
-            cand, _, _ = propose_step(controller, thetas[i], grads[i], cfg, c, quads[i])
+            cand = thetas[i]
+            if grads[i] is not None:  # a skipped update's candidates all stay at theta
+                try:
+                    cand, _, _ = propose_step(controller, thetas[i], grads[i], cfg, c, quads[i])
+                except FloatingPointError:
+                    pass
             rows.append(_tile(cand, L))
         block = slice(i * C * L, (i + 1) * C * L)
         noise[block] = controller.sigma * st["search"].standard_normal((C * L, H, controller.n_noise))
@@ -362,7 +455,7 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
     sensor = None if sensor_parts[0] is None else np.concatenate(sensor_parts, axis=0)
     ep = rollout(batch, controller, np.concatenate(rows), _tile(start, S * C * L), H, noise, sensor)
     means = ep.returns.reshape(S, C, L).mean(axis=2)
-    best = np.argmax(means, axis=1)
+    best = np.argmax(np.where(np.isfinite(means), means, -np.inf), axis=1)  # argmax would pick a NaN
     return np.asarray(cfg.line_search_scales)[best]
 
 
@@ -384,6 +477,8 @@ def train_parallel(plant, controller, theta0, start, cfg: LearnerConfig, root_se
     chunks = [list(c) for c in np.array_split(seed_indices, workers) if len(c)]
     ctx = mp.get_context("spawn")
     jobs = [(plant, controller, theta0, start, cfg, root_seed, c, 1, progress, p) for p, c in enumerate(chunks)]
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    # the workers end with this process (a killed stage leaves no orphan that keeps training)
+    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=watch_parent,
+                                initargs=(os.getpid(),)) as pool:
         parts = list(pool.map(_worker, jobs))
     return History.concatenate(parts)

@@ -120,13 +120,21 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
     all_active = True
     for t in range(horizon):
         e = batch.controller_inputs(None if sensor_noise is None else sensor_noise[:, t])
-        u, applied = run.step(e, None if noise is None else noise[:, t])
+        with np.errstate(over="ignore", invalid="ignore"):  # an unstable filter may overflow: caught below
+            u, applied = run.step(e, None if noise is None else noise[:, t])
         bad_u = ~np.isfinite(u)
         if bad_u.any():
-            # An unstable policy blew up: count it as a diverged failure, never apply NaN.
+            # An unstable policy blew up: a diverged failure at this step. No NaN is applied, and the
+            # step counts as not taken (alive False, inputs and outputs recorded as 0), so the
+            # episode's record stays finite.
             newly = bad_u & active
             diverged |= newly
             u = np.where(bad_u, 0.0, u)
+            acting = active & ~newly
+            e = np.where(acting[:, None], e, 0.0)
+            applied = np.where(acting[:, None] & np.isfinite(applied), applied, 0.0)
+        else:
+            acting = active
         if not all_active:
             u = np.where(active, u, 0.0)
             e = np.where(active[:, None], e, 0.0)
@@ -134,7 +142,7 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
         e_rec[:, t] = e
         applied_rec[:, t] = applied
         u_rec[:, t] = u
-        alive[:, t] = active
+        alive[:, t] = acting
         batch.apply(u)
         out = batch.outcome()
         if record_state:

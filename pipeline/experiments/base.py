@@ -139,7 +139,12 @@ class Experiment:
         if list(initial.get("degrees", [])) != list(self.controller.degrees):
             raise ValueError(f"the imitation was fitted for degrees {initial.get('degrees')}, the config asks for "
                              f"{list(self.controller.degrees)}; run `dvc repro imitate@{self.name}`")
-        return np.asarray(initial["theta"], float)
+        theta = np.asarray(initial["theta"], float)
+        if theta.shape != (self.controller.n_params,):
+            raise ValueError(f"the imitation's theta has shape {theta.shape}, the controller of degrees "
+                             f"{list(self.controller.degrees)} has {self.controller.n_params} parameters; run "
+                             f"`dvc repro imitate@{self.name}`")
+        return theta
 
     def train(self, variant: str | None, theta0, workers: int, progress: bool) -> History:
         _, learner = self.learner(variant)

@@ -278,11 +278,11 @@ def learner_metrics(h: dict, gen: dict | None, horizon: int, starts=None) -> dic
         "runs_collapsed": int(metrics.collapsed(ev, horizon).sum()),
         "runs_ending_below_initial": int(metrics.below_start(ev).sum()),
         "runs_failing_at_end": int(np.sum(h["eval_failed"][:, -1])),
-        "mean_step_norm": float(h["step_norm"].mean()) if h["step_norm"].size else 0.0,
-        "mean_lam": float(h["lam"].mean()) if h["lam"].size else 0.0,
+        "mean_step_norm": metrics.mean_over_taken(h["step_norm"], h["method"]),
+        "mean_lam": metrics.mean_over_taken(h["lam"], h["method"]),
         "max_rank": int(h["rank"].max()) if h["rank"].size else 0,
         "guard_events": int((h["guard"] > 0).sum()),
-        "diverged_trials": int(h["diverged"].sum()),
+        **metrics.learning_faults(h),
     }
     if gen is not None:
         out["generalisation_successes"] = int(gen["successes"])

@@ -13,7 +13,7 @@ from typing import Dict
 import numpy as np
 import pandas as pd
 
-from pipeline import figures
+from pipeline import figures, metrics
 from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy import streams
@@ -138,9 +138,13 @@ class RobotExperiment(Experiment):
         out.write_figure("figures/fig5.png", fig)
         figures.close(fig)
 
+        episode_s = self.cfg.evaluate.horizon * self.plant.control_period
+
         def nanmean(x):
+            """Mean interception time over the captured trials; the episode length when none was captured
+            (the capture rate says how many were), so that the metric stays a finite number."""
             x = np.asarray(x, float)
-            return float(np.nanmean(x)) if np.any(np.isfinite(x)) else None
+            return float(np.nanmean(x)) if np.any(np.isfinite(x)) else episode_s
 
         search = len(learner.line_search_scales) * learner.line_search_trials if learner.step_rule == "line_search" \
             else 0
@@ -163,8 +167,9 @@ class RobotExperiment(Experiment):
             "imitation_rms_free_run": initial["policies"][0]["rms_free_run"],
             "imitation_spectral_radius": initial["policies"][0]["spectral_radius"],
             "guard_events": int((h["guard"] > 0).sum()),
-            "mean_lam": float(h["lam"].mean()) if h["lam"].size else 0.0,
+            "mean_lam": metrics.mean_over_taken(h["lam"], h["method"]),
             "line_search_rollouts_per_update": search,
+            **metrics.learning_faults(h),
         }
         out.write_json("metrics/robot.json", result)
         return result

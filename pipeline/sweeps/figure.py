@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 from pathlib import Path
 
 import matplotlib
@@ -11,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interacti
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from pipeline.io import atomic_write  # noqa: E402
 from pipeline.sweeps.discover import Job  # noqa: E402
 from pipeline.sweeps.tables import final_rewards  # noqa: E402
 
@@ -77,5 +79,7 @@ def sweep_figure(path: Path, name: str, jobs: list[Job], table: pd.DataFrame, x:
         title += " - not ok: " + ", ".join(f"job {r.job} ({r.status})" for r in bad.itertuples())
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    buffer = io.BytesIO()
+    fig.savefig(buffer, format=Path(path).suffix.lstrip(".") or "png", dpi=120)
     plt.close(fig)
+    atomic_write(path, buffer.getvalue())

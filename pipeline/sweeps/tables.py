@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline.io import atomic_write
 from pipeline.metrics import below_start, collapsed
 from pipeline.sweeps.discover import Job, overrides_dict, sweep_command
 
@@ -23,7 +24,8 @@ OUTCOME = [
     ("final_best", "final best", "{:.1f}"), ("worst_any_update", "worst any update", "{:.1f}"),
     ("collapsed", "collapsed", None), ("below_imitation", "ended below imitation", None),
     ("mean_lam", "mean lam", "{:.3g}"), ("guard_events", "guard events", None),
-    ("diverged_trials", "diverged trials", None), ("wall_time_s", "wall s", "{:.1f}"),
+    ("diverged_trials", "diverged trials", None), ("skipped_updates", "skipped updates", None),
+    ("runs_unstable_at_end", "unstable at end", None), ("wall_time_s", "wall s", "{:.1f}"),
     ("same_as", "same as", None),
 ]
 COUNTS = [c for c, _, fmt in OUTCOME if fmt is None]
@@ -106,6 +108,8 @@ def job_outcome(job: Job) -> dict:
         "mean_lam": _stat(np.mean, lam.ravel()),
         "guard_events": int(summary.get("guard_events", 0)),
         "diverged_trials": int(summary.get("diverged_trials", 0)),
+        "skipped_updates": int(summary.get("skipped_updates", 0)),
+        "runs_unstable_at_end": int(summary.get("runs_unstable_at_end", 0)),
         "wall_time_s": float("nan") if seconds is None else float(seconds),
         "same_as": job.same_as,
     }
@@ -174,7 +178,7 @@ def final_reward_pivot(table: pd.DataFrame, x: str, hue: str | None) -> pd.DataF
 
 
 def write_csv(table: pd.DataFrame, path: Path) -> None:
-    table.to_csv(path, index=False, float_format="%.6g")
+    atomic_write(path, table.to_csv(index=False, float_format="%.6g").encode())
 
 
 def _shown(table: pd.DataFrame, swept: list[str]) -> pd.DataFrame:

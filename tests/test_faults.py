@@ -1,0 +1,351 @@
+"""Faults end as recorded outcomes or clear errors: divergence, corrupt inputs, claimed directories,
+resumed sweeps, and no orphaned process (issue 10, items 1-5)."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import pipeline.io as pio
+from pipeline.app import ROOT
+from pipeline.io import CorruptFileError, Folder, npz_bytes
+
+PY = sys.executable
+SMOKE = ["profile=smoke", "progress=false", "workers=1"]
+
+
+def run(args, timeout=300, **kw) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.run([PY, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env, **kw)
+
+
+def error_lines(res) -> list:
+    return [line for line in res.stderr.splitlines() if line.startswith("error:")]
+
+
+def pids_with_parent(ppid: int) -> list:
+    out = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == ppid and fields[0] != "Z":
+            out.append(int(stat.parent.name))
+    return out
+
+
+def alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def wait_for(predicate, timeout: float, what: str):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return
+        time.sleep(0.1)
+    raise AssertionError(f"timed out after {timeout} s waiting for {what}")
+
+
+# ------------------------------------------------------------------------------ 1. divergence is a result
+
+
+def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
+    """Robot, fixed step of 100, guard off: one run's policy blows up in every trial (this used to end the
+    stage with 'dlogpi contains NaN or inf' and no result for any run)."""
+    out = tmp_path / "run"
+    res = run(["-m", "pipeline.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
+               "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", f"hydra.run.dir={out}"])
+    assert res.returncode == 0, res.stderr[-3000:]
+    summary = json.loads((out / "summary.json").read_text())
+    with np.load(out / "history.npz") as h:
+        method, excluded, radius, ev = h["method"], h["excluded"], h["spectral_radius"], h["eval_reward"]
+    assert summary["skipped_updates"] == int(np.isin(method, ["diverged", "overflow"]).sum()) > 0
+    assert summary["excluded_trials"] == int(excluded.sum()) > 0
+    assert summary["runs_unstable_at_end"] >= 1 and summary["final_spectral_radius_max"] > 1
+    assert "update(s) skipped" in res.stdout + res.stderr
+    ok = ~np.isin(method, ["diverged", "overflow"]).any(axis=1)
+    assert ok.any(), "every run diverged: the test no longer shows that the other runs go on"
+    assert ev.shape[1] == 5 and np.all(np.isfinite(radius)) and np.all(np.isfinite(ev))
+    # the run that stayed finite went on exactly as it does alone: the diverging run did not touch it
+    alone = tmp_path / "alone"
+    res = run(["-m", "pipeline.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
+               "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", "train.runs=1",
+               f"hydra.run.dir={alone}"])
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert ok.tolist() == [True, False], "seed 0 no longer the finite one: pick the seeds anew"
+    with np.load(out / "history.npz") as both, np.load(alone / "history.npz") as one:
+        for name in ("theta", "eval_reward", "trial_reward", "method", "spectral_radius"):
+            np.testing.assert_array_equal(both[name][:1], one[name], err_msg=name)
+
+
+# ---------------------------------------------------------------------------------- 2. corrupt inputs
+
+
+@pytest.fixture
+def repo(tmp_path, monkeypatch):
+    """A fake repository root with a dvc.lock naming the producers of data/cartpole files."""
+    lock = {"schema": "2.0", "stages": {
+        "imitate@cartpole": {"cmd": "x", "outs": [{"path": "data/cartpole/initial.json"}]},
+        "demonstrate@cartpole": {"cmd": "x", "outs": [{"path": "data/cartpole/demo.npz"}]},
+        "train@cartpole-reg": {"cmd": "x", "outs": [{"path": "data/cartpole/train/reg"}]},
+    }}
+    import yaml
+
+    (tmp_path / "dvc.lock").write_text(yaml.safe_dump(lock))
+    (tmp_path / "data/cartpole/train/reg").mkdir(parents=True)
+    monkeypatch.setattr(pio, "ROOT", tmp_path)
+    return tmp_path
+
+
+def _history_arrays(**change) -> dict:
+    from zpolicy.learn import History
+
+    S, U, d = 2, 3, 5
+    h = {n: np.zeros((S, U + 1, d)) if n == "theta" else np.zeros((S,), int) if n == "seed_index"
+         else np.zeros((S, U + 1)) if n in ("trial_reward", "eval_reward", "trial_failures", "eval_failed",
+                                             "diverged", "spectral_radius")
+         else np.full((S, U), "listing") if n == "method" else np.zeros((S, U))
+         for n in History.__dataclass_fields__}
+    h.update(change)
+    return h
+
+
+@pytest.mark.parametrize("content, says", [
+    (b'{"theta": [1.0, 2', "is not valid JSON"),                 # truncated
+    (b'\xff\xfe{"theta"', "is not UTF-8 text"),                  # garbled bytes
+    (b'{"degrees": [10, 10]}', "has no field 'theta'"),          # a field missing
+    (b'{"theta": [1, null], "degrees": [10], "policies": [], "imitated_return": -1}', "'theta' is not a list of"),
+    (b'[1, 2]', "not an object"),
+])
+def test_a_corrupt_json_input_names_the_file_the_fault_and_the_target(repo, content, says):
+    path = repo / "data/cartpole/initial.json"
+    path.write_bytes(content)
+    with pytest.raises(CorruptFileError) as err:
+        Folder(repo / "data/cartpole").json("initial.json")
+    text = str(err.value)
+    assert str(path) in text and says in text and "`dvc repro imitate@cartpole` regenerates it" in text
+
+
+def test_a_corrupt_npz_input_names_the_file_and_the_target(repo):
+    good = npz_bytes({"e": np.arange(4000.0), "u_parts": np.zeros(3), "u": np.zeros(3), "alive": np.ones(3, bool)})
+    demo = repo / "data/cartpole/demo.npz"
+    cases = {
+        "truncated": good[: len(good) // 2],  # BadZipFile
+        "garbled deflate stream": _garble_member(good, "e.npy"),  # zlib error inside one entry
+    }
+    for what, data in cases.items():
+        demo.write_bytes(data)
+        with pytest.raises(CorruptFileError, match=r"is not a readable \.npz file") as err:
+            Folder(repo / "data/cartpole").npz("demo.npz")
+        assert str(demo) in str(err.value) and "`dvc repro demonstrate@cartpole`" in str(err.value), what
+    demo.write_bytes(npz_bytes({"e": np.zeros(3)}))
+    with pytest.raises(CorruptFileError, match="has no array 'u_parts'"):
+        Folder(repo / "data/cartpole").npz("demo.npz")
+
+
+def _garble_member(data: bytes, member: str) -> bytes:
+    """The zip with the compressed bytes of ``member`` overwritten in its middle."""
+    import io
+
+    with zipfile.ZipFile(io.BytesIO(data)) as zf:
+        info = zf.getinfo(member)
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    mid = start + info.compress_size // 2
+    out = bytearray(data)
+    out[mid : mid + 16] = b"\x00\xff" * 8
+    return bytes(out)
+
+
+def test_a_history_is_checked_field_by_field(repo):
+    folder = Folder(repo / "data/cartpole")
+    path = repo / "data/cartpole/train/reg/history.npz"
+    path.write_bytes(npz_bytes(_history_arrays()))
+    folder.npz("train/reg/history.npz")  # a well-formed history reads
+    bad = _history_arrays()
+    del bad["lam"]
+    path.write_bytes(npz_bytes(bad))
+    with pytest.raises(CorruptFileError, match=r"is not a learning history .*lam.*`dvc repro train@cartpole-reg`"):
+        folder.npz("train/reg/history.npz")
+    path.write_bytes(npz_bytes(_history_arrays(eval_reward=np.full((2, 4), np.nan))))
+    with pytest.raises(CorruptFileError, match="field 'eval_reward' holds NaN or inf"):
+        folder.npz("train/reg/history.npz")
+
+
+def test_a_file_outside_the_pipeline_gets_a_generic_hint(tmp_path):
+    (tmp_path / "initial.json").write_text("{")
+    with pytest.raises(CorruptFileError, match="rerun the stage that wrote it"):
+        Folder(tmp_path).json("initial.json")
+
+
+def test_a_non_finite_metric_is_an_error_when_written_and_when_read(tmp_path):
+    out = Folder(tmp_path, declared=["metrics/cartpole.json"])
+    with pytest.raises(ValueError, match=r"reg\.reward_final_mean.*not finite"):
+        out.write_json("metrics/cartpole.json", {"reg": {"reward_final_mean": math.nan, "runs": 2}})
+    assert not (tmp_path / "metrics/cartpole.json").exists()
+    (tmp_path / "metrics").mkdir(exist_ok=True)
+    (tmp_path / "metrics/robot.json").write_text('{"a": 1, "b": [1, null]}')
+    with pytest.raises(CorruptFileError, match=r"non-finite metric\(s\) b\.1"):
+        Folder(tmp_path).json("metrics/robot.json")
+
+
+def test_a_stage_given_a_corrupt_input_fails_in_one_line_naming_it(tmp_path):
+    data = tmp_path / "data"
+    data.mkdir()
+    (data / "initial.json").write_text('{"theta": [1.0, 2')
+    res = run(["-m", "pipeline.train", *SMOKE, f"in_dir={data}", f"out_dir={tmp_path / 'out'}"])
+    assert res.returncode == 1
+    lines = error_lines(res)
+    assert len(lines) == 1 and str(data / "initial.json") in lines[0] and "not valid JSON" in lines[0], res.stderr
+    assert "Traceback" not in res.stderr
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+# --------------------------------------------------------------------------- 3. claimed directories
+
+
+def _start(args) -> subprocess.Popen:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.Popen([PY, *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env=env)
+
+
+def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
+    out = tmp_path / "run"
+    first = _start(["-m", "pipeline.train", *SMOKE, "learner.updates=40", "seed=0", f"hydra.run.dir={out}"])
+    try:
+        wait_for(lambda: (out / ".hydra").exists(), 60, "the first run to start")
+        second = run(["-m", "pipeline.train", *SMOKE, "learner.updates=1", "seed=1", f"hydra.run.dir={out}"])
+        assert second.returncode != 0
+        assert "in use by pid" in second.stderr or "already holds a run" in second.stderr, second.stderr
+    finally:
+        first.wait(timeout=300)
+    assert first.returncode == 0, first.stderr[-2000:]
+    summary = json.loads((out / "summary.json").read_text())
+    overrides = (out / ".hydra/overrides.yaml").read_text()
+    assert summary["seed"] == 0 and "seed=0" in overrides and "seed=1" not in overrides
+
+
+def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    procs = [_start(args) for _ in range(2)]
+    results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
+    codes = sorted(code for code, _ in results)
+    assert codes[0] == 0 and codes[1] != 0, results
+    refused = next(err for code, err in results if code != 0)
+    assert "in use by pid" in refused or "already holds a sweep" in refused, refused
+    records = [json.loads((sweep / str(n) / "job.json").read_text()) for n in (0, 1)]
+    assert [r["complete"] for r in records] == [True, True]
+    assert [json.loads((sweep / str(n) / "summary.json").read_text())["seed"] for n in (0, 1)] == [0, 1]
+
+
+# ----------------------------------------------------------------------------------- 4. resuming sweeps
+
+
+def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["-m", "pipeline.train", "-m", "seed=0,1,2", *SMOKE, "learner.updates=3", f"hydra.sweep.dir={sweep}"]
+    proc = _start(args)
+
+    def first_job_done():
+        record = sweep / "0/job.json"
+        return record.exists() and json.loads(record.read_text())["complete"]
+
+    try:
+        wait_for(first_job_done, 120, "job 0 to finish")
+    finally:
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    kept = (sweep / "0/history.npz").read_bytes()
+    again = run(args)
+    assert again.returncode != 0 and "resume=true" in again.stderr
+    changed = run(["-m", "pipeline.train", "-m", "seed=0,1,3", *SMOKE, "learner.updates=3",
+                   f"hydra.sweep.dir={sweep}", "resume=true"])
+    assert changed.returncode != 0 and "was started with the overrides" in changed.stderr, changed.stderr
+    resumed = run([*args, "resume=true"])
+    assert resumed.returncode == 0, resumed.stderr[-3000:]
+    assert "job 0 (" in resumed.stdout and "complete, kept" in resumed.stdout
+    assert (sweep / "0/history.npz").read_bytes() == kept
+    for n in range(3):
+        assert json.loads((sweep / str(n) / "job.json").read_text())["complete"]
+        assert json.loads((sweep / str(n) / "summary.json").read_text())["seed"] == n
+    # resuming a complete sweep runs nothing
+    before = {p: p.read_bytes() for p in sweep.glob("*/*.npz")}
+    assert run([*args, "resume=true"]).returncode == 0
+    assert {p: p.read_bytes() for p in sweep.glob("*/*.npz")} == before
+
+
+def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
+    sweep = tmp_path / "sweep"
+    args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    assert run(args).returncode == 0
+    (sweep / "1/job.json").unlink()  # job 1's outputs now have no record of who wrote them
+    (sweep / "1/summary.json").unlink()
+    res = run([*args, "resume=true"])
+    assert res.returncode != 0 and "not written by this sweep's job" in res.stderr, res.stderr
+    assert (sweep / "1/history.npz").exists()
+
+
+def test_resume_is_for_sweeps_only(tmp_path):
+    res = run(["-m", "pipeline.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
+    assert res.returncode != 0 and "resume=true resumes a sweep" in res.stderr
+
+
+# ------------------------------------------------------------------------------------------ 5. orphans
+
+
+PARENT = """
+import subprocess, sys, time
+child = subprocess.Popen(sys.argv[1:], cwd={root!r})
+print(child.pid, flush=True)
+time.sleep(600)
+"""
+
+
+@pytest.mark.parametrize("via_shell", [False, True], ids=["direct", "bash -c, as dvc runs it"])
+def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_path, via_shell):
+    out = tmp_path / "run"
+    cmd = [PY, "-m", "pipeline.train", "profile=smoke", "progress=false", "workers=2", "train.runs=4",
+           "learner.updates=300", f"hydra.run.dir={out}"]
+    if via_shell:
+        cmd = ["bash", "--noprofile", "--norc", "-c", " ".join(cmd)]
+    parent = subprocess.Popen([PY, "-c", PARENT.format(root=str(ROOT)), *cmd], stdout=subprocess.PIPE, text=True)
+    stage = int(parent.stdout.readline())
+    try:
+        wait_for(lambda: len([p for p in pids_with_parent(stage) if "spawn_main" in _cmdline(p)]) == 2, 60,
+                 "two training workers")
+        workers = [p for p in pids_with_parent(stage) if "spawn_main" in _cmdline(p)]
+        parent.kill()
+        parent.wait()
+        wait_for(lambda: not alive(stage), 10, f"the stage process {stage} to end")
+        wait_for(lambda: not any(alive(w) for w in workers), 10, f"the workers {workers} to end")
+    finally:
+        for pid in [stage, *pids_with_parent(stage)]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
+    assert not (out / "summary.json").exists()
+
+
+def _cmdline(pid: int) -> str:
+    try:
+        return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
+    except OSError:
+        return ""
