@@ -175,6 +175,12 @@ def build(inputs: Folder, params: dict) -> str:
          f"unregularised {unreg['generalisation_successes']} of {unreg['generalisation_starts']}",
          "final policy of every run from each start of the grid; success: no failure and in the target region "
          "at the end"),
+        ("Learning faults: diverged trials, skipped updates, runs ending with an unstable policy", "not reported",
+         "; ".join(f"{name} {m['diverged_trials']}, {m['skipped_updates']}, {m['runs_unstable_at_end']} "
+                   f"(largest pole radius {_fmt(m['max_spectral_radius'], 3)})"
+                   for name, m in (("regularised", reg), ("unregularised", unreg), ("robot", rb))),
+         "diverged: non-finite control or simulation; a skipped update has fewer than two finite trials or "
+         "overflowed (History.method); pole radius of the policy's z-policies (History.spectral_radius)"),
         ("Robot: trials per update x updates", "14 x 5", f"{rb['trials_per_update']} x {rb['updates']}, {rb['seeds']} seeds",
          "learner settings"),
         ("Robot: reward (Fig. 5)", "-198 -> -135",

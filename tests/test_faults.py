@@ -349,3 +349,22 @@ def _cmdline(pid: int) -> str:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
     except OSError:
         return ""
+
+
+def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
+    sweep = tmp_path / "sweep"
+    leader = _start(["-m", "pipeline.train", "-m", "seed=0,1,2,3", *SMOKE, "learner.updates=300",
+                     "hydra/launcher=local", f"hydra.sweep.dir={sweep}"])
+    try:
+        wait_for(lambda: len([p for p in pids_with_parent(leader.pid) if "popen_loky" in _cmdline(p)]) == 2
+                 and (sweep / "1/job.json").exists(), 120, "two loky workers running jobs")
+        workers = [p for p in pids_with_parent(leader.pid) if "popen_loky" in _cmdline(p)]
+        leader.kill()
+        leader.wait()
+        wait_for(lambda: not any(alive(w) for w in workers), 10, f"the loky workers {workers} to end")
+    finally:
+        for pid in pids_with_parent(leader.pid):
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except ProcessLookupError:
+                pass
