@@ -3,7 +3,14 @@
 # Hydra's run directory switched off; its folders come from here and only here (in_dir=, out_dir=),
 # and its params: list names exactly the keys it reads. Wall times go to logs/timings/ (no
 # stage's dependency, not hashed by DVC; `make timings`).
+# Every command runs ${python}, the project's interpreter "$DVC_ROOT"/.venv/bin/python, never a
+# `python` looked up on the caller's PATH: `.venv/bin/dvc repro` works without an activated
+# environment (the Makefile always creates .venv/ at the repository root). DVC sets DVC_ROOT for
+# every stage command to that root, also for `dvc exp run --temp` and queued experiments, whose
+# stages run in a copy under .dvc/tmp/exps/ that has no .venv/ (a relative .venv/bin/python fails
+# there); the shell expands it, so dvc.lock records the same command on every machine.
 vars:
+  - python: '"$DVC_ROOT"/.venv/bin/python'
   - app: >-
       --config-dir . --config-name params hydra.run.dir=. hydra.output_subdir=null
       hydra/job_logging=stdout hydra/hydra_logging=disabled timings=logs/timings
@@ -12,7 +19,7 @@ stages:
   demonstrate:
     foreach: [cartpole, robot]
     do:
-      cmd: python -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
       deps:
         - pipeline/demonstrate.py
         - pipeline/app.py
@@ -32,7 +39,7 @@ stages:
   imitate:
     foreach: [cartpole, robot]
     do:
-      cmd: python -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
       deps:
         - data/${item}/demo.npz
         - pipeline/imitate.py
@@ -57,7 +64,7 @@ stages:
       robot-enac: {experiment: robot, variant: enac}
     do:
       cmd: >-
-        python -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
+        ${python} -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
         in_dir=data/${item.experiment} out_dir=data/${item.experiment}/train/${item.variant}
       deps:
         - data/${item.experiment}/initial.json
@@ -78,7 +85,7 @@ stages:
         - data/${item.experiment}/train/${item.variant}
 
   anchor:
-    cmd: python -m pipeline.anchor ${app} exp=cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.anchor ${app} exp=cartpole out_dir=data/cartpole
     deps:
       - pipeline/anchor.py
       - pipeline/app.py
@@ -94,7 +101,7 @@ stages:
       - data/cartpole/anchor.json
 
   generalise:
-    cmd: python -m pipeline.generalise ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.generalise ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
@@ -112,7 +119,7 @@ stages:
       - data/cartpole/generalise.json
 
   evaluate:
-    cmd: python -m pipeline.evaluate ${app} exp=robot variant=enac in_dir=data/robot out_dir=data/robot
+    cmd: ${python} -m pipeline.evaluate ${app} exp=robot variant=enac in_dir=data/robot out_dir=data/robot
     deps:
       - data/robot/train/enac
       - pipeline/evaluate.py
@@ -132,7 +139,7 @@ stages:
 
   analyse:
     # control analysis of the cart-pole policies: closed-loop poles, margins, sensitivity, region of attraction
-    cmd: python -m pipeline.analyse ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.analyse ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
     deps:
       - data/cartpole/initial.json
       - data/cartpole/anchor.json
@@ -157,7 +164,7 @@ stages:
 
   fig_analysis:
     # the control analysis's figures and metrics
-    cmd: python -m pipeline.render_analysis ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
+    cmd: ${python} -m pipeline.render_analysis ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
     deps:
       - data/cartpole/analysis.json
       - data/cartpole/analysis.npz
@@ -189,7 +196,7 @@ stages:
 
   fig3:
     # Figure 3 and the cart-pole metrics
-    cmd: python -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
+    cmd: ${python} -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
@@ -217,7 +224,7 @@ stages:
 
   fig4_5:
     # Figures 4 and 5 and the robot metrics
-    cmd: python -m pipeline.render ${app} exp=robot in_dir=data/robot out_dir=reports
+    cmd: ${python} -m pipeline.render ${app} exp=robot in_dir=data/robot out_dir=reports
     deps:
       - data/robot/train/enac
       - data/robot/evaluate.json
@@ -246,7 +253,7 @@ stages:
           cache: false
 
   report:
-    cmd: python -m pipeline.report ${app} in_dir=reports out_dir=reports
+    cmd: ${python} -m pipeline.report ${app} in_dir=reports out_dir=reports
     deps:
       - reports/metrics/cartpole.json
       - reports/metrics/robot.json

@@ -9,16 +9,24 @@
   ``dvc repro`` from nothing, then write ``dvc params diff`` and ``dvc metrics diff`` of the run
   against that baseline to DIR (default ``reports/diff/ci``, git-ignored): ``smoke.md`` (the
   markdown, also printed), ``params.json``, ``metrics.json``, ``verdict.md`` and ``repro.log``.
-  The exit status is ``ci/verdict.py``'s: nonzero when any smoke metric moved beyond the tolerance,
-  was added or removed, or is non-finite. The same copy then checks reproducibility (the
-  section "Reproducibility" of ``smoke.md``): ``dvc status`` is clean, every file the run created
-  is an output ``dvc.yaml`` declares, the report table is filled, and ``dvc repro --force`` a second
-  time gives every output (``data/``, ``reports/``, ``dvc.lock``) byte for byte again; any failure
-  there fails the check too.
+  The check fails (exit 1) when any smoke metric moved beyond the tolerance, was added or removed,
+  or is non-finite (``ci/verdict.py``), and when the composed ``params.yaml`` differs in any key
+  from the committed ``reports/smoke/params.yaml`` (section "Params verdict" of ``smoke.md`` lists
+  the keys; run ``make smoke`` and commit the baseline with the change). The same copy then checks
+  reproducibility (the section "Reproducibility" of ``smoke.md``): ``dvc status`` is clean, every
+  file the run created is an output ``dvc.yaml`` declares, the report table is filled, and
+  ``dvc repro --force`` a second time gives every output (``data/``, ``reports/``, ``dvc.lock``)
+  byte for byte again; any failure there fails the check too.
 
 ``python ci/smoke.py update`` (``make smoke``):
   the same smoke run, then copy its ``params.yaml`` and ``reports/metrics/*.json`` into
   ``reports/smoke/`` of the checkout, to be committed with the change that moved them.
+
+The copy has no dvc.lock (it is deleted, so every stage runs from nothing and a stale committed
+dvc.lock neither helps nor fails the check) and a ``.venv`` linked to the checkout's, which the
+stage commands name (``"$DVC_ROOT"/.venv/bin/python``). Every command runs with ``.venv/bin`` (any
+virtualenv's ``bin``) removed from PATH, as the README's ``.venv/bin/dvc repro`` runs from a plain
+shell: a stage that looked ``python`` up on PATH would fail the run.
 
 The checkout itself is never used to run the pipeline: nothing under data/ or reports/ changes
 there except ``reports/smoke/`` on ``update`` and the report directory on ``check``.
@@ -48,8 +56,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import verdict as verdict_mod  # noqa: E402  (ci/verdict.py, stdlib only)
 
 
+def path_without_venv(path: str) -> str:
+    """``path`` (a PATH value) without any virtualenv's ``bin`` (a folder beside a ``pyvenv.cfg``)."""
+    return os.pathsep.join(p for p in path.split(os.pathsep) if p and not (Path(p).parent / "pyvenv.cfg").is_file())
+
+
 def _env(repo: Path) -> dict:
-    return dict(os.environ, PATH=f"{BIN}{os.pathsep}{os.environ.get('PATH', '')}", PYTHONPATH=str(repo),
+    """The environment of every command in the copy: PATH without .venv/bin, as the README's commands run.
+
+    The stage commands name their interpreter themselves (``"$DVC_ROOT"/.venv/bin/python`` in
+    dvc.yaml), so a smoke run that passes proves that ``.venv/bin/dvc repro`` needs no activated
+    environment. DVC_ROOT is left for DVC to set (an inherited one would point the stages elsewhere).
+    """
+    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "DVC_ROOT")}
+    return dict(env, PATH=path_without_venv(os.environ.get("PATH", "")) or os.defpath, PYTHONPATH=str(repo),
                 DVC_NO_ANALYTICS="1", HYDRA_FULL_ERROR="1", GIT_TERMINAL_PROMPT="0")
 
 
@@ -68,6 +88,37 @@ def copy_worktree(dest: Path) -> None:
             target = dest / rel
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, target)
+
+
+def link_venv(repo: Path) -> None:
+    """``repo/.venv`` -> the checkout's ``.venv`` (what the stage commands run), kept out of git there."""
+    venv = ROOT / ".venv"
+    if not (venv / "bin" / "python").exists():
+        raise RuntimeError(f"no {venv}/bin/python, which the stage commands in dvc.yaml run: `make setup` first")
+    (repo / ".venv").symlink_to(venv.resolve(), target_is_directory=True)
+    with open(repo / ".git" / "info" / "exclude", "a") as fh:
+        fh.write("/.venv\n")  # .gitignore's `.venv/` matches a directory, not a symlink to one
+
+
+def load_params(path: Path) -> dict:
+    """A params file as the stages see it (OmegaConf's YAML reading), as plain containers."""
+    from omegaconf import OmegaConf
+
+    return OmegaConf.to_container(OmegaConf.load(path)) or {}
+
+
+def params_verdict(repo: Path) -> tuple[list, str]:
+    """(changes, markdown): the smoke run's composed ``params.yaml`` against the committed baseline.
+
+    ``changes`` is ``verdict.params_changes``'s list (empty: pass), or ``None`` when there is no
+    committed ``reports/smoke/params.yaml`` (a failure too).
+    """
+    baseline = repo / SMOKE / "params.yaml"
+    if not baseline.is_file():
+        return None, (f"**Params verdict: FAIL** -- no committed `{SMOKE}/params.yaml` to compare the smoke "
+                      "run's params with: run `make smoke` and commit `reports/smoke/`.\n")
+    changes = verdict_mod.params_changes(load_params(baseline), load_params(repo / "params.yaml"))
+    return changes, verdict_mod.render_params(changes, f"{SMOKE}/params.yaml")
 
 
 def prepare(repo: Path) -> list[str]:
@@ -89,6 +140,7 @@ def prepare(repo: Path) -> list[str]:
     else:
         notes.append(f"no committed smoke metrics in `{SMOKE}/metrics/`: run `make smoke` and commit them")
     _git(repo, "init", "-q")
+    link_venv(repo)
     _git(repo, "add", "-A")
     _git(repo, "commit", "-q", "--no-verify", "-m", "committed smoke baseline")
     return notes
@@ -219,6 +271,7 @@ def check(out: Path, keep: bool) -> int:
                     "--new-dir", str(repo / METRICS), "--output", str(out / "verdict.md")]
             with contextlib.redirect_stdout(io.StringIO()):  # its report goes into smoke.md, printed below
                 status = verdict_mod.main(argv)
+            param_changes, params_md_verdict = params_verdict(repo)
             print("smoke: checking reproducibility (second run with `dvc repro --force`)", flush=True)
             problems = reproducibility(repo, snapshot(repo), log)
             shutil.copy2(log, out / "repro.log")
@@ -230,7 +283,7 @@ def check(out: Path, keep: bool) -> int:
     md = [f"## Smoke results of `{rev}` against the committed smoke baseline (`{SMOKE}/`)", "",
           f"`profile=smoke`, both experiments, from nothing in {seconds:.0f} s.", ""]
     md += [f"> note: {n}" for n in notes] + ([""] if notes else [])
-    md += [(out / "verdict.md").read_text().rstrip(), "", "### Reproducibility", ""]
+    md += [(out / "verdict.md").read_text().rstrip(), "", params_md_verdict.rstrip(), "", "### Reproducibility", ""]
     md += ([f"**FAIL**: {p}" for p in problems] if problems else
            ["pass: `dvc status` clean, every written file is a declared output, the report table is filled, "
             "and a second `dvc repro --force` reproduced every file of data/, reports/ and dvc.lock byte for byte."])
@@ -238,13 +291,19 @@ def check(out: Path, keep: bool) -> int:
            "### Params (`dvc params diff`)", "",
            params_md.strip() if _nonempty(params_json) else "No smoke parameter changed.", "",
            "### Metrics (`dvc metrics diff --md`)", "", metrics_md.strip() if metrics_changed else "No smoke metric changed.", ""]
-    if status != 0:
+    params_failed = param_changes != []
+    if status != 0 or params_failed:
         md += ["", "_If these changes are intended, run `make smoke` and commit `reports/smoke/` in the same "
                "commit._", ""]
     text = "\n".join(md)
     (out / "smoke.md").write_text(text)
     print("\n" + text)
-    return status or (1 if problems else 0)
+    if params_failed:
+        keys = ", ".join(k for k, _old, _new in param_changes or [])
+        print(f"smoke: the composed params.yaml differs from the committed {SMOKE}/params.yaml"
+              + (f" in {keys}" if keys else " (there is none)")
+              + ": run `make smoke` and commit reports/smoke/ in the same commit", file=sys.stderr)
+    return status or (1 if params_failed or problems else 0)
 
 
 def update(keep: bool) -> int:

@@ -4,23 +4,39 @@
 Usage::
 
     dvc metrics diff --all --json > metrics.json
-    python ci/verdict.py metrics.json [--abs-tol A] [--rel-tol R] [--ignore PATTERN ...]
+    python ci/verdict.py metrics.json [--rel-tol R] [--abs-tol A] [--ignore PATTERN ...]
                                       [--baseline-dir DIR --new-dir DIR]
 
 Exit status 0 when every smoke metric is where the committed baseline (``reports/smoke/``) says it
 is, 1 when any metric
 
-* moved by more than ``abs_tol + rel_tol * |old|`` (numbers) or changed at all (strings, booleans),
+* moved by more than ``rel_tol * max(|old|, |new|)`` (floats; plus ``abs_tol``, 0 by default) or
+  changed at all (integers, strings, booleans),
 * was added or removed (DVC writes ``null`` for the side where it is missing; a metric recorded as
   ``null`` -- how the pipeline writes NaN/inf -- looks the same and fails the same way),
 * is non-finite (NaN/inf/null) -- smoke metrics must be finite numbers,
 
 and 2 on unusable input. Every offending metric is listed.
 
-Tolerance: by default ``abs 1e-9 + rel 1e-9``. The smoke profile is deterministic for a given
-seed on one machine, so anything larger is a real change in results; the slack only absorbs
-floating-point noise from a different BLAS/CPU. Override with ``--abs-tol/--rel-tol`` or the
-environment variables ``ZP_SMOKE_ABS_TOL`` / ``ZP_SMOKE_REL_TOL``.
+Tolerance: by default purely relative, ``|new - old| <= 1e-7 * max(|old|, |new|)``, with no
+absolute floor; integers (counts) compare exactly. The smoke metrics span 1e-37 (the robot's
+``mean_lam``) to a few hundred, so any absolute floor is either too coarse for the small ones (the
+former ``abs 1e-9 + rel 1e-9`` judged ``mean_lam`` 8.5e-37 -> 5e-10, 27 orders of magnitude, "ok")
+or meaningless for the large ones. Relative to the larger of the two magnitudes, an exact zero
+equals only zero (0 -> 1e-30 is a change; 0 and -0.0 are the same number).
+
+Why 1e-7: the smoke profile is deterministic for a given seed on one machine (a second run gives
+every byte again), so the slack only has to absorb floating-point noise from another BLAS kernel or
+CPU. Measured on the committed smoke baseline (written with OpenBLAS's SkylakeX kernels), rerunning
+the smoke pipeline with ``OPENBLAS_CORETYPE=Haswell`` or ``=Prescott`` moved about half of the
+428 metrics (226 and 224), by at most 4.4e-9 relative (``sensitivity.unreg_final.norm`` and
+``.relative``, the eigenvalue sensitivity of a closed loop with spectral radius 0.995; absolute
+3.2e-11 on a metric of 0.0073) and 1.2e-10 relative for every other metric (largest absolute
+move 1.1e-9, on a metric of 136; ``mean_lam`` at most 5e-13 relative). A tolerance of 1e-9 would
+fail on that noise; 1e-7 leaves a factor 20 above the worst metric and about 1000 above the rest,
+and still fails on a change in the seventh significant digit of any metric, however small. Override with
+``--rel-tol/--abs-tol`` or the environment variables ``ZP_SMOKE_REL_TOL`` / ``ZP_SMOKE_ABS_TOL``
+(an absolute part adds to the relative one: ``abs_tol + rel_tol * max(|old|, |new|)``).
 
 Metrics that are not results -- wall-clock timings -- are ignored: ``--ignore`` / ``ZP_SMOKE_IGNORE``
 take comma-separated shell patterns (fnmatch) matched against ``key`` and ``path:key``; the
@@ -29,6 +45,10 @@ default is ``*wall_time*``.
 ``dvc metrics diff`` skips lists (e.g. ``generalisation_per_run``). With ``--baseline-dir`` and
 ``--new-dir`` (directories holding the old and new ``<name>.json`` metric files) the verdict also
 compares the raw files, flattening lists to ``key.0``, ``key.1``..., and adds whatever DVC skipped.
+
+The params of the smoke run get a verdict of their own (``params_changes`` / ``render_params``,
+used by ``ci/smoke.py check``): every key of the composed ``params.yaml`` must equal, value and
+type, the committed ``reports/smoke/params.yaml``; no tolerance, a config is not measured.
 
 Stdlib only, so it runs before (and without) the project environment.
 """
@@ -43,8 +63,8 @@ import os
 import sys
 from pathlib import Path
 
-ABS_TOL = 1e-9
-REL_TOL = 1e-9
+REL_TOL = 1e-7  # relative to max(|old|, |new|); measured BLAS noise <= 4.4e-9 (module docstring)
+ABS_TOL = 0.0   # no absolute floor by default: it would hide every change of a tiny metric
 IGNORE = ("*wall_time*",)
 
 OK, FAIL, IGNORED = "ok", "fail", "ignored"
@@ -71,9 +91,13 @@ def judge(old, new, abs_tol: float = ABS_TOL, rel_tol: float = REL_TOL) -> tuple
             return FAIL, "became non-finite" if math.isfinite(old) else "non-finite in the baseline and in the run"
         if not math.isfinite(old):
             return FAIL, "was non-finite in the baseline"
+        if isinstance(old, int) and isinstance(new, int):  # counts: no tolerance
+            return (OK, "") if old == new else (FAIL, f"changed from {old} to {new}")
         delta = new - old
-        allowed = abs_tol + rel_tol * abs(old)
+        allowed = abs_tol + rel_tol * max(abs(old), abs(new))
         if abs(delta) > allowed:
+            if (old == 0) != (new == 0):
+                return FAIL, f"{'changed from' if old == 0 else 'became'} exactly 0 (moved by {delta:+.6g})"
             return FAIL, f"moved by {delta:+.6g} (tolerance {allowed:.3g})"
         return OK, "" if delta == 0 else f"moved by {delta:+.3g}, within tolerance"
     if type(old) is not type(new) or old != new:
@@ -140,6 +164,55 @@ def verdict(diff: dict, abs_tol: float = ABS_TOL, rel_tol: float = REL_TOL, igno
     return rows
 
 
+class _Absent:
+    """The side of a params change where the key does not exist (``null`` is a value: ``None``)."""
+
+    def __repr__(self) -> str:
+        return "(absent)"
+
+
+ABSENT = _Absent()
+
+
+def params_changes(old: dict, new: dict) -> list:
+    """``(dotted key, committed, smoke run)`` for every param that differs, sorted by key.
+
+    ``old`` / ``new`` are the parsed committed ``reports/smoke/params.yaml`` and the smoke run's
+    composed ``params.yaml``. Lists are compared element by element (``key.0``, ...); the side
+    where a key is missing is ``ABSENT``. Values must be equal and of the same type (``3`` and
+    ``3.0`` are different configs; ``True`` is not ``1``); there is no tolerance.
+    """
+    def leaves(obj, prefix=""):  # flatten, keeping empty lists and mappings as values of their own
+        if isinstance(obj, (dict, list)) and obj:
+            items = obj.items() if isinstance(obj, dict) else enumerate(obj)
+            return {k: v for key, value in items for k, v in leaves(value, f"{prefix}{key}.").items()}
+        return {prefix[:-1]: obj}
+
+    before, after = leaves(old), leaves(new)
+    changes = []
+    for key in sorted(set(before) | set(after)):
+        a, b = before.get(key, ABSENT), after.get(key, ABSENT)
+        if type(a) is not type(b) or a != b:
+            changes.append((key, a, b))
+    return changes
+
+
+def render_params(changes, baseline: str = "reports/smoke/params.yaml") -> str:
+    """Markdown verdict of ``params_changes``: which keys differ and what to do about it."""
+    if not changes:
+        return f"**Params verdict: pass** -- the smoke run's composed `params.yaml` equals `{baseline}`.\n"
+    lines = [f"**Params verdict: FAIL** -- the smoke run's composed `params.yaml` differs from the committed "
+             f"`{baseline}` in {len(changes)} key(s). If the change is intended, run `make smoke` and commit "
+             "`reports/smoke/` (the new baseline) in the same commit as the change.",
+             "", "| Param | committed | smoke run |", "|---|---|---|"]
+
+    def show(v):
+        return "null" if v is None else repr(v) if isinstance(v, (str, _Absent)) else f"{v}"
+
+    lines += [f"| {k} | {show(o)} | {show(n)} |" for k, o, n in changes]
+    return "\n".join(lines) + "\n"
+
+
 def _fmt(v) -> str:
     return "-" if v is None else repr(v) if isinstance(v, str) else f"{v}"
 
@@ -147,7 +220,7 @@ def _fmt(v) -> str:
 def render(rows, abs_tol: float, rel_tol: float, ignore) -> str:
     failed = [r for r in rows if r[4] == FAIL]
     checked = sum(r[4] != IGNORED for r in rows)
-    tol = f"abs {abs_tol:g} + rel {rel_tol:g}"
+    tol = f"rel {rel_tol:g} of the larger magnitude" + (f" + abs {abs_tol:g}" if abs_tol else "")
     lines = []
     if not rows:
         lines.append("**Smoke verdict: FAIL** -- the diff holds no metrics at all (did the smoke run write any?)")

@@ -70,7 +70,7 @@ def test_identical_smoke_metrics_pass(tmp_path, capsys):
 
 def test_silently_changed_smoke_metric_fails(tmp_path, capsys):
     """A code change moved a smoke result but reports/smoke/ was not updated: CI must fail and say which."""
-    diff = smoke_diff(robot__reward_final_mean=entry(-157.79178693037113, -157.7917))
+    diff = smoke_diff(robot__reward_final_mean=entry(-157.79178693037113, -157.79))
     assert set(failures(diff)) == {(ROBOT, "reward_final_mean")}
     assert run(tmp_path, diff) == 1
     out = capsys.readouterr().out
@@ -79,18 +79,21 @@ def test_silently_changed_smoke_metric_fails(tmp_path, capsys):
 
 def test_change_within_tolerance_passes():
     old = -186.4655172413793
-    tiny = smoke_diff(cartpole__regularised__x=entry(old, old * (1 + 1e-12)))
+    tiny = smoke_diff(cartpole__regularised__x=entry(old, old * (1 + 1e-9)))  # below rel 1e-7
     assert failures(tiny) == {}
-    small = smoke_diff(cartpole__regularised__x=entry(old, old + 1e-6))
+    small = smoke_diff(cartpole__regularised__x=entry(old, old + 1e-4))  # 5.4e-7 relative
     assert set(failures(small)) == {(CARTPOLE, "regularised.x")}
-    assert failures(small, abs_tol=1e-5) == {}
+    assert failures(small, abs_tol=1e-3) == {}
 
 
 def test_tolerance_from_flags_and_environment(tmp_path, monkeypatch):
-    diff = smoke_diff(cartpole__unregularised__mean_step_norm=entry(73.1125044030145, 73.1125049030145))
-    assert run(tmp_path, diff) == 1
+    diff = smoke_diff(cartpole__unregularised__mean_step_norm=entry(73.1125044030145, 73.1125544030145))
+    assert run(tmp_path, diff) == 1  # moved by 5e-5, 6.8e-7 relative
     assert run(tmp_path, diff, "--rel-tol", "1e-6") == 0
-    monkeypatch.setenv("ZP_SMOKE_ABS_TOL", "1e-6")
+    monkeypatch.setenv("ZP_SMOKE_REL_TOL", "1e-6")
+    assert run(tmp_path, diff) == 0
+    monkeypatch.delenv("ZP_SMOKE_REL_TOL")
+    monkeypatch.setenv("ZP_SMOKE_ABS_TOL", "1e-4")
     assert run(tmp_path, diff) == 0
     assert run(tmp_path, diff, "--abs-tol", "0") == 1  # the flag wins over the environment
     monkeypatch.setenv("ZP_SMOKE_ABS_TOL", "not-a-number")

@@ -258,9 +258,13 @@ def dvc_stages() -> dict:
     return stages
 
 
+# dvc.yaml's ${python} after the shell's quote removal: the stage commands never use PATH's python
+DVC_PYTHON = "$DVC_ROOT/.venv/bin/python"
+
+
 def parse_cmd(cmd: str) -> tuple[str, dict]:
     argv = shlex.split(cmd)
-    assert argv[:2] == ["python", "-m"] and argv[2].startswith("pipeline."), cmd
+    assert argv[:2] == [DVC_PYTHON, "-m"] and argv[2].startswith("pipeline."), cmd
     return argv[2], dict(a.split("=", 1) for a in argv[3:] if "=" in a and not a.startswith("-"))
 
 
@@ -372,7 +376,7 @@ def test_no_output_folder_named_in_pipeline_source():
 def _dvc_cmd(stage: str, **replace) -> list:
     """The stage's command exactly as dvc.yaml runs it, with some ``key=value`` arguments replaced."""
     argv = shlex.split(DVC_STAGES[stage]["cmd"])
-    assert argv[0] == "python"
+    assert argv[0] == DVC_PYTHON
     for i, arg in enumerate(argv):
         key = arg.split("=", 1)[0]
         if "=" in arg and key in replace:

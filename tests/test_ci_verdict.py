@@ -1,0 +1,227 @@
+"""The CI verdict's blind spots: tiny metrics under a relative tolerance, and the smoke run's params.
+
+Item 8 of issue 10. ``ci/verdict.py`` judged every number with ``abs 1e-9 + rel 1e-9``, so a metric
+far below 1e-9 could change by orders of magnitude and pass; now the tolerance is relative only
+(1e-7 of the larger magnitude, above the measured BLAS noise; see the module docstring). And
+``ci/smoke.py check`` printed a params diff but never failed on one. No pipeline runs here:
+``check`` is driven with a fake smoke run (``smoke_run`` and ``dvc`` replaced), so only the
+comparison and its wiring are under test.
+"""
+
+import contextlib
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _load(name: str, path: Path):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+verdict = _load("ci_verdict", ROOT / "ci" / "verdict.py")
+sys.path.insert(0, str(ROOT / "ci"))  # ci/smoke.py imports ci/verdict.py as `verdict`
+smoke = _load("ci_smoke", ROOT / "ci" / "smoke.py")
+
+ROBOT = "reports/metrics/robot.json"
+
+
+def status(old, new, **kw):
+    return verdict.judge(old, new, **kw)[0]
+
+
+# ------------------------------------------------------------------------------ tolerance of numbers
+
+
+def test_tiny_metric_that_moved_fails():
+    """robot mean_lam (committed smoke value) becoming 5e-10: hidden by the old absolute floor of 1e-9."""
+    old = 8.535225633513716e-37
+    assert status(old, 5e-10) == verdict.FAIL
+    diff = {ROBOT: {"mean_lam": {"old": old, "new": 5e-10, "diff": 5e-10 - old}}}
+    rows = verdict.verdict(diff)
+    assert [(r[1], r[4]) for r in rows] == [("mean_lam", verdict.FAIL)]
+
+
+@pytest.mark.parametrize("size", [8.5e-37, 1e-12, 2.1e-5, 0.0073, 1.0, 136.0, -186.5])
+def test_tolerance_is_relative_to_the_size_of_the_metric(size):
+    """The same relative move gives the same verdict at every size: 1e-8 passes, 1e-6 fails.
+
+    1e-8 is above the largest relative move another BLAS kernel caused (4.4e-9), 1e-6 ten times
+    the tolerance.
+    """
+    assert status(size, size * (1 + 1e-8)) == verdict.OK
+    assert status(size, size * (1 - 1e-8)) == verdict.OK
+    assert status(size, size * (1 + 1e-6)) == verdict.FAIL
+    assert status(size, size * (1 - 1e-6)) == verdict.FAIL
+
+
+# Committed smoke values and a rerun with OPENBLAS_CORETYPE=Haswell: the largest relative moves measured.
+SENSITIVITY_NORM = (0.007347061590443071, 0.007347061622834582)      # sensitivity.unreg_final.norm.max
+SENSITIVITY_RELATIVE = (2.0892687611168182e-05, 2.089268770285399e-05)  # sensitivity.unreg_final.relative.max
+MEAN_LAM = (8.535225633513716e-37, 8.53522563351376e-37)              # robot mean_lam
+
+
+@pytest.mark.parametrize("old, new", [SENSITIVITY_NORM, SENSITIVITY_RELATIVE, MEAN_LAM])
+def test_measured_blas_noise_passes(old, new):
+    assert status(old, new) == verdict.OK
+
+
+@pytest.mark.parametrize("old, new", [SENSITIVITY_NORM, SENSITIVITY_RELATIVE])
+def test_rel_1e9_would_fail_on_blas_noise(old, new):
+    """Why the tolerance is not 1e-9: these moved by 4.4e-9 relative. The old abs 1e-9 + rel 1e-9
+    passed them only through the absolute floor that also hid real changes of tiny metrics."""
+    assert status(old, new, rel_tol=1e-9) == verdict.FAIL
+    assert status(old, new, abs_tol=1e-9, rel_tol=1e-9) == verdict.OK
+
+
+def test_counts_compare_exactly():
+    """Integers are counts: no tolerance, even where 1e-7 relative would exceed one."""
+    assert status(10**8, 10**8 + 1) == verdict.FAIL
+    assert status(29, 29) == verdict.OK
+
+
+@pytest.mark.parametrize("new", [1e-30, -1e-300, 5e-324])
+def test_exact_zero_changes_only_to_zero(new):
+    """0 vs 1e-30 is a change (e.g. the unregularised learner's lam, 0 by construction, becoming nonzero)."""
+    assert status(0.0, new) == verdict.FAIL
+    assert status(new, 0.0) == verdict.FAIL
+
+
+def test_zero_stays_zero():
+    assert status(0.0, 0.0) == verdict.OK
+    assert status(0.0, -0.0) == verdict.OK  # the same number
+    assert status(0, 0.0) == verdict.OK
+
+
+def test_explicit_absolute_tolerance_still_widens():
+    """``--abs-tol`` / ZP_SMOKE_ABS_TOL are still there for a deliberate looser run (default 0)."""
+    assert verdict.ABS_TOL == 0.0
+    assert status(8.5e-37, 5e-10, abs_tol=1e-9) == verdict.OK
+    assert status(8.5e-37, 5e-10, abs_tol=1e-10) == verdict.FAIL
+
+
+# ------------------------------------------------------------------------------ params of the smoke run
+
+BASE = {"seed": 0, "workers": 2, "profile": "smoke",
+        "cartpole": {"policy": {"degrees": [10, 10], "sigma": 2.0},
+                     "learners": {"reg": {"alpha": 0.01, "updates": 3}}}}
+
+
+def changed(**edits):
+    """A deep copy of BASE with dotted keys set (value ``...`` removes the key)."""
+    out = json.loads(json.dumps(BASE))
+    for dotted, value in edits.items():
+        *parents, leaf = dotted.split("__")
+        node = out
+        for p in parents:
+            node = node[int(p)] if isinstance(node, list) else node[p]
+        if value is ...:
+            del node[leaf]
+        elif isinstance(node, list):
+            node[int(leaf)] = value
+        else:
+            node[leaf] = value
+    return out
+
+
+def test_identical_params_have_no_changes():
+    assert verdict.params_changes(BASE, json.loads(json.dumps(BASE))) == []
+
+
+def test_changed_added_removed_and_list_params_are_listed():
+    new = changed(cartpole__learners__reg__alpha=0.02, cartpole__policy__degrees__1=8, workers=...,
+                  cartpole__learners__reg__ridge=1e-6)
+    assert verdict.params_changes(BASE, new) == [
+        ("cartpole.learners.reg.alpha", 0.01, 0.02),
+        ("cartpole.learners.reg.ridge", verdict.ABSENT, 1e-6),
+        ("cartpole.policy.degrees.1", 10, 8),
+        ("workers", 2, verdict.ABSENT),
+    ]
+
+
+def test_null_is_a_value_not_an_absent_key():
+    base = dict(BASE, variant=None)
+    assert verdict.params_changes(base, BASE) == [("variant", None, verdict.ABSENT)]
+    assert verdict.params_changes(base, dict(BASE, variant="reg")) == [("variant", None, "reg")]
+
+
+def test_a_type_change_is_a_params_change():
+    """``updates: 3`` -> ``updates: 3.0`` is equal in Python but another config (the schema types it)."""
+    assert verdict.params_changes(BASE, changed(cartpole__learners__reg__updates=3.0)) == [
+        ("cartpole.learners.reg.updates", 3, 3.0)]
+    assert verdict.params_changes(BASE, changed(seed=False)) == [("seed", 0, False)]
+
+
+def test_params_verdict_names_the_keys_and_make_smoke():
+    text = verdict.render_params([("cartpole.learners.reg.alpha", 0.01, 0.02), ("workers", 2, verdict.ABSENT),
+                                  ("variant", None, "reg")])
+    assert "FAIL" in text and "make smoke" in text and "same commit" in text
+    assert "| cartpole.learners.reg.alpha | 0.01 | 0.02 |" in text
+    assert "| workers | 2 | (absent) |" in text and "| variant | null | 'reg' |" in text
+    assert "pass" in verdict.render_params([])
+
+
+# ------------------------------------------------------------------------------ ci/smoke.py check, wired
+
+
+@pytest.fixture
+def fake_smoke(tmp_path, monkeypatch):
+    """``check`` over a fake smoke run whose metrics equal the baseline; returns a function that runs it
+    with given committed and composed params.yaml texts and returns (exit status, smoke.md)."""
+    def run(committed: dict | None, composed: dict):
+        repo = tmp_path / "repo"
+        (repo / "reports" / "smoke" / "metrics").mkdir(parents=True)
+        (repo / "reports" / "metrics").mkdir(parents=True)
+        metrics = {"reward_final_mean": -157.8, "mean_lam": 8.5e-37}
+        for d in ("reports/smoke/metrics", "reports/metrics"):
+            (repo / d / "robot.json").write_text(json.dumps(metrics))
+        if committed is not None:
+            (repo / "reports" / "smoke" / "params.yaml").write_text(yaml.safe_dump(committed))
+        (repo / "params.yaml").write_text(yaml.safe_dump(composed))
+        log = tmp_path / "repro.log"
+        log.write_text("")
+        all_json = json.dumps({ROBOT: {k: {"old": v, "new": v, "diff": 0} for k, v in metrics.items()}})
+
+        @contextlib.contextmanager
+        def smoke_run(keep):
+            yield repo, [], 1.0, log
+
+        def dvc(_repo, *args):  # what DVC prints when nothing moved
+            return {("metrics", "diff", "--all", "--json"): all_json}.get(args, "{}" if "--json" in args else "")
+
+        monkeypatch.setattr(smoke, "smoke_run", smoke_run)
+        monkeypatch.setattr(smoke, "dvc", dvc)
+        monkeypatch.setattr(smoke, "reproducibility", lambda *a: [])
+        monkeypatch.setattr(smoke, "snapshot", lambda *a: {})
+        out = tmp_path / "out"
+        code = smoke.check(out, keep=False)
+        return code, (out / "smoke.md").read_text()
+    return run
+
+
+def test_smoke_check_passes_when_params_and_metrics_match(fake_smoke, capsys):
+    code, md = fake_smoke(BASE, BASE)
+    assert code == 0, md
+    assert "Params verdict: pass" in md
+
+
+def test_smoke_check_fails_on_a_params_change_alone(fake_smoke, capsys):
+    """Metrics unchanged, one param changed and reports/smoke/params.yaml not updated: CI fails."""
+    code, md = fake_smoke(BASE, changed(cartpole__learners__reg__alpha=0.02))
+    assert code == 1
+    assert "Params verdict: FAIL" in md and "cartpole.learners.reg.alpha" in md and "make smoke" in md
+    assert "cartpole.learners.reg.alpha" in capsys.readouterr().err
+
+
+def test_smoke_check_fails_without_a_committed_params_baseline(fake_smoke, capsys):
+    code, md = fake_smoke(None, BASE)
+    assert code == 1
+    assert "make smoke" in md

@@ -1,0 +1,179 @@
+"""The README's ``.venv/bin/...`` commands work as written, from a shell whose PATH lacks ``.venv/bin``.
+
+Item 7 of issue 10: ``.venv/bin/dvc repro`` failed without an activated environment (``python: not
+found`` or ``ModuleNotFoundError: omegaconf``), because the stage commands in ``dvc.yaml`` ran the
+``python`` of the caller's PATH. Every command here runs with ``PATH=/usr/bin:/bin`` and a minimal
+environment (no VIRTUAL_ENV, no PYTHONPATH), from the repository root, as the README writes it.
+
+Cheap commands run: the config-error examples (their output is compared with the README's), the
+``--validate`` check, ``--help`` of the other stages the README names, and, in a temporary copy of
+the repository, the smoke composition, every stage command as DVC expands it and a real
+``dvc repro`` of one cheap stage. Expensive ones (training, sweeps, the whole pipeline) are only
+checked for an executable and a module that exist; the whole smoke pipeline runs the same way in
+``.ci/run`` (``ci/smoke.py check``, also with ``.venv/bin`` off PATH).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shlex
+import shutil
+import subprocess
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+VENV_COMMAND = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+")  # an executable of the environment, named
+STARTS_WITH_ONE = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+(\s|$)")  # a command (not prose like `.venv/bin/...`)
+PLACEHOLDER = re.compile(r"\s*\[[A-Z_]+\]")  # usage notation such as `--validate [FILE]`
+
+
+def bare_env() -> dict:
+    """A login shell's environment without the project's: PATH=/usr/bin:/bin, nothing of the venv."""
+    env = {k: os.environ[k] for k in ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER") if k in os.environ}
+    return dict(env, PATH="/usr/bin:/bin", DVC_NO_ANALYTICS="1")
+
+
+def readme_commands(text: str) -> list[dict]:
+    """Every command of ``text`` that starts with ``.venv/bin/``, as written.
+
+    Found in inline code (`` `...` ``), in indented code blocks (``\\`` continuations joined) and
+    after a ``$ `` prompt in fenced blocks; ``a && b`` gives two commands. Each is a dict with
+    ``cmd`` and, for a ``$ `` line, ``output``: the lines the README shows up to the next prompt.
+    """
+    found = []
+    for span in re.findall(r"`([^`\n]+)`", text):
+        for part in span.split("&&"):
+            if STARTS_WITH_ONE.match(part.strip()):
+                found.append({"cmd": part.strip()})
+    lines = text.splitlines()
+    fenced = False
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        if line.startswith("```"):
+            fenced = not fenced
+        elif fenced and line.startswith("$ .venv/bin/"):
+            output = []
+            while i + 1 < len(lines) and not lines[i + 1].startswith(("$ ", "```")):
+                i += 1
+                output.append(lines[i])
+            found.append({"cmd": line[2:].strip(), "output": output})
+        elif not fenced and line.startswith("    .venv/bin/"):
+            cmd = line.strip()
+            while cmd.endswith("\\") and i + 1 < len(lines):
+                i += 1
+                cmd = cmd[:-1].rstrip() + " " + lines[i].strip()
+            found.append({"cmd": cmd})
+        i += 1
+    for entry in found:
+        entry["cmd"] = PLACEHOLDER.sub("", entry["cmd"])
+    return found
+
+
+COMMANDS = readme_commands(README.read_text())
+
+
+def run(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``cmd`` as a shell runs it (``/bin/sh -c``), with PATH=/usr/bin:/bin."""
+    return subprocess.run(["/bin/sh", "-c", cmd], cwd=cwd, env=bare_env(), capture_output=True, text=True,
+                          timeout=timeout)
+
+
+def run_all(cmds: list[str], cwd: Path = ROOT) -> dict:
+    """Several independent commands, two at a time (one per core)."""
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        return dict(zip(cmds, pool.map(lambda c: run(c, cwd), cmds)))
+
+
+def test_the_readme_commands_are_found():
+    """The extraction sees the README's commands (so the tests below check them, not an empty list)."""
+    cmds = [c["cmd"] for c in COMMANDS]
+    for expected in (".venv/bin/dvc repro fig3", ".venv/bin/dvc repro",
+                     ".venv/bin/python -m pipeline.compose profile=smoke",
+                     ".venv/bin/python -m pipeline.compose --validate",
+                     ".venv/bin/python -m pipeline.train learner.alpha=abc",
+                     ".venv/bin/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser "
+                     "--out reports/sweeps"):
+        assert expected in cmds, f"{expected!r} not found among the README's commands: {cmds}"
+    # every `.venv/bin/...` the README mentions is one of them
+    mentioned = set(VENV_COMMAND.findall(README.read_text()))
+    assert mentioned <= {shlex.split(c)[0] for c in cmds}
+
+
+@pytest.mark.parametrize("cmd", sorted({c["cmd"] for c in COMMANDS}))
+def test_executable_and_module_exist(cmd):
+    argv = shlex.split(cmd)
+    exe = ROOT / argv[0]
+    assert exe.is_file() and os.access(exe, os.X_OK), f"{argv[0]} is not an executable (`make setup`?)"
+    if argv[1:2] == ["-m"]:
+        module = argv[2]
+        assert (ROOT / (module.replace(".", "/") + ".py")).is_file(), f"no module {module} in the repository"
+
+
+def test_config_error_examples_print_what_the_readme_shows():
+    """The README's ``$ .venv/bin/python -m pipeline.train ...`` examples: exit status 2, its line on stderr."""
+    examples = [c for c in COMMANDS if "output" in c]
+    assert len(examples) >= 3, examples
+    results = run_all([c["cmd"] for c in examples])
+    for example in examples:
+        res = results[example["cmd"]]
+        assert res.returncode == 2, f"{example['cmd']}: exit {res.returncode}\n{res.stderr[-2000:]}"
+        assert res.stderr.strip().splitlines() == example["output"], example["cmd"]
+
+
+def test_cheap_commands_run():
+    """``compose --validate`` runs as written; the stages the README runs by hand answer ``--help``."""
+    modules = sorted({shlex.split(c["cmd"])[2] for c in COMMANDS if " -m pipeline." in c["cmd"]})
+    assert {"pipeline.compose", "pipeline.train", "pipeline.render", "pipeline.aggregate"} <= set(modules)
+    # pipeline.train runs in the error examples above; every other module answers --help
+    cmds = [".venv/bin/python -m pipeline.compose --validate"]
+    cmds += [f".venv/bin/python -m {m} --help" for m in modules if m not in ("pipeline.compose", "pipeline.train")]
+    for cmd, res in run_all(cmds).items():
+        assert res.returncode == 0, f"{cmd}: exit {res.returncode}\n{res.stderr[-2000:]}"
+        assert "Traceback" not in res.stderr, f"{cmd}:\n{res.stderr[-2000:]}"
+
+
+def copy_of_the_repository(dest: Path) -> Path:
+    """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in."""
+    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.split("\0")
+    for rel in filter(None, files):
+        if (ROOT / rel).is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, dest / rel)
+    subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
+    (dest / ".venv").symlink_to((ROOT / ".venv").resolve(), target_is_directory=True)
+    return dest
+
+
+def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
+    """In a copy: the README's smoke composition, then the stage commands as DVC expands them, then one stage.
+
+    Every stage command must start with an interpreter that exists (none is looked up on PATH), and
+    ``.venv/bin/dvc repro anchor`` -- the README's single-stage form, on a stage that needs no
+    upstream data and takes seconds -- must run and write its output. (``dvc repro --dry fig3`` cannot
+    stand in for the README's ``dvc repro fig3``: from nothing, DVC's dry run stops at the first stage
+    whose inputs do not exist yet.)
+    """
+    repo = copy_of_the_repository(tmp_path / "repo")
+    compose = run(".venv/bin/python -m pipeline.compose profile=smoke", cwd=repo)
+    assert compose.returncode == 0, compose.stderr[-2000:]
+
+    listing = run(".venv/bin/python -c 'from dvc.repo import Repo\n"
+                  "for s in Repo(\".\").index.stages: print(s.addressing, s.cmd, sep=\"\\t\")'", cwd=repo)
+    assert listing.returncode == 0, listing.stderr[-2000:]
+    commands = dict(line.split("\t", 1) for line in listing.stdout.splitlines() if "\t" in line)
+    assert {"anchor", "fig3", "train@cartpole-reg", "report"} <= set(commands), commands
+    for name, command in commands.items():
+        exe = shlex.split(command)[0].replace("$DVC_ROOT", str(repo))
+        assert "/" in exe, f"{name} runs {exe!r} from PATH: {command}"
+        assert os.access(repo / exe, os.X_OK), f"{name} runs {exe!r}, which does not exist: {command}"
+
+    stage = run(".venv/bin/dvc repro anchor", cwd=repo)
+    assert stage.returncode == 0, f"`dvc repro anchor` failed:\n{stage.stdout[-3000:]}\n{stage.stderr[-3000:]}"
+    assert (repo / "data" / "cartpole" / "anchor.json").is_file()
