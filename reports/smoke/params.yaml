@@ -197,3 +197,4 @@ variant: null
 in_dir: null
 out_dir: null
 timings: null
+resume: false
