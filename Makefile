@@ -19,7 +19,8 @@ $(VENV)-tools/bin/uv:
 	$(VENV)-tools/bin/pip install --quiet "uv==$(UV_VERSION)"
 
 $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
-	$(UV) sync --frozen --all-extras --python $(PYTHON)
+	$(UV) sync --frozen --all-extras --compile-bytecode --python $(PYTHON)
+	$(BIN)/python -m compileall -q zpolicy pipeline ci
 	touch $@
 
 setup: $(VENV)/.synced  ## create .venv from uv.lock
@@ -46,7 +47,7 @@ HEAD ?=
 diff: setup  ## params, metrics and figures of BASE=<rev> against HEAD=<rev> (default: the working tree)
 	$(BIN)/python ci/diff.py --base '$(BASE)' $(if $(strip $(HEAD)),--head '$(HEAD)')
 
-bench: setup  ## closed-loop vs raw MuJoCo throughput
+bench: setup  ## training loop vs bare MuJoCo stepping: interleaved CPU-time ratio and growth table (< 2 min)
 	$(BIN)/python -m pipeline.bench
 
 clean:

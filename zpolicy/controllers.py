@@ -9,8 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from scipy import signal
 
-from .exploration import check_mode, mean_gradient_output, regressor_rows, score
+from .exploration import check_mode, lagged_score_sums, mean_gradient_output, regressor_rows, score
 from .policy import BatchedFilter, ZPolicy, n_params, spectral_radius, theta_to_ba
 
 __all__ = ["SumController", "ControllerRun"]
@@ -84,9 +85,16 @@ class SumController:
         return np.max(np.stack(radii, axis=0), axis=0)
 
     def start(self, theta) -> "ControllerRun":
-        """Closed-loop state machines for N trials with per-trial theta (N, n_params)."""
+        """Closed-loop state machines for N trials with per-trial theta (N, n_params).
+
+        When every z-policy has the same degree m > 1 the k machines run as one stacked
+        machine (:class:`FusedRun`): the same arithmetic per element, a k-th of the calls.
+        """
         theta = np.atleast_2d(np.asarray(theta, dtype=float))
-        return ControllerRun(self, [BatchedFilter(t, d) for t, d in zip(self.split(theta), self.degrees)])
+        filters = [BatchedFilter(t, d) for t, d in zip(self.split(theta), self.degrees)]
+        if len(set(self.degrees)) == 1 and self.degrees[0] > 1:
+            return FusedRun(self, filters)
+        return ControllerRun(self, filters)
 
     def scores(self, theta, e, noise, applied=None, alive=None) -> np.ndarray:
         """grad log pi per step of recorded episodes that share one theta.
@@ -123,6 +131,67 @@ class SumController:
                 dmu = regressor_rows(e[..., i], np.asarray(applied, float)[..., i], d)
                 parts.append(score(noise[..., i], self.sigma, dmu, alive))
         return np.concatenate(parts, axis=-1)
+
+
+    def score_sums(self, thetas, e, noise, applied=None, alive=None) -> np.ndarray:
+        """psi_n = sum_t grad log pi of recorded episodes, in groups that share one theta.
+
+        Bit for bit ``scores(thetas[g], e[g], ...).sum(axis=1)`` for every group g, without the
+        (n_trials, horizon, n_params) score tensor (:func:`zpolicy.exploration.lagged_score_sums`):
+        what the constant-baseline eNAC and REINFORCE need.
+
+        Parameters
+        ----------
+        thetas : array_like, shape (G, n_params)
+        e : array_like, shape (G, n_trials, horizon, n_inputs)
+        noise : array_like, shape (G, n_trials, horizon, n_noise)
+            Exploration noise as applied; zero on steps not taken (as :func:`zpolicy.rollout.rollout`
+            records it).
+        applied : array_like, shape (G, n_trials, horizon, n_inputs), optional
+            ``state`` mode only.
+        alive : array_like of bool, shape (G, n_trials, horizon), optional
+            Steps taken (a prefix of each episode); the filters' derivative signals are taken as 0
+            after it, which the scores never use.
+
+        Returns
+        -------
+        ndarray, shape (G, n_trials, n_params)
+        """
+        thetas = np.atleast_2d(np.asarray(thetas, dtype=float))
+        e = np.asarray(e, dtype=float)
+        noise = np.asarray(noise, dtype=float)
+        G = thetas.shape[0]
+        if e.ndim != 4 or e.shape[0] != G or e.shape[-1] != self.n_inputs:
+            raise ValueError(f"e must be ({G}, n_trials, horizon, {self.n_inputs}), got shape {e.shape}")
+        if noise.shape != e.shape[:3] + (self.n_noise,):
+            raise ValueError(f"noise must be {e.shape[:3] + (self.n_noise,)}, got shape {noise.shape}")
+        if self.mode == "state" and applied is None:
+            raise ValueError("state mode needs the applied per-filter outputs")
+        n = e.shape[0] * e.shape[1]
+        horizon = e.shape[2]
+        live = None if alive is None else np.asarray(alive, dtype=bool).reshape(n, horizon)
+        parts = []
+        for i, d in enumerate(self.degrees):
+            thetas_i = self.split(thetas)[i]
+            eps = noise[..., 0 if self.mode == "output" else i].reshape(n, horizon)
+            if self.mode == "output":
+                firsts, seconds = [], []
+                for g in range(G):
+                    b, a = theta_to_ba(thetas_i[g], d)
+                    mu = signal.lfilter(b, a, e[g, ..., i], axis=-1)
+                    firsts.append(signal.lfilter([1.0], a, e[g, ..., i], axis=-1))
+                    seconds.append(signal.lfilter([1.0], a, mu, axis=-1))
+                first, second = np.concatenate(firsts), np.concatenate(seconds)
+            else:
+                first = e[..., i].reshape(n, horizon)
+                second = np.asarray(applied, dtype=float)[..., i].reshape(n, horizon)
+            if live is not None:
+                first, second = np.where(live, first, 0.0), np.where(live, second, 0.0)
+            c = eps / self.sigma**2
+            if live is not None:
+                c = np.where(live, c, 0.0)
+            parts.append(lagged_score_sums(c, (first, second), d))
+        return np.concatenate(parts, axis=-1).reshape(e.shape[0], e.shape[1], self.n_params)
 
 
 class ControllerRun:
@@ -163,3 +232,36 @@ class ControllerRun:
         if mode == "output" and noise is not None:
             u = u + noise[:, 0]
         return u, np.stack(outs, axis=-1)
+
+
+class FusedRun(ControllerRun):
+    """:class:`ControllerRun` for k z-policies of one degree m > 1, stepped as one (N, k, m-1) state.
+
+    Each element goes through the operations of :class:`zpolicy.policy.BatchedFilter`, in the
+    same order, so the outputs are bit for bit those of the k separate machines.
+    """
+
+    def __init__(self, controller: SumController, filters: list):
+        super().__init__(controller, filters)
+        # delay-major layout (m-1, N, k): every operand of a step is one contiguous block
+        b = np.stack([f.b for f in filters], axis=-1)  # (N, m, k)
+        a = np.stack([f.a for f in filters], axis=-1)
+        self.b0 = np.ascontiguousarray(b[:, 0])  # (N, k)
+        self.b_rest = np.ascontiguousarray(b[:, 1:].transpose(1, 0, 2))  # (m-1, N, k)
+        self.a_rest = np.ascontiguousarray(a[:, 1:].transpose(1, 0, 2))
+        self.state = np.zeros(self.b_rest.shape)
+
+    def step(self, e, noise=None):
+        e = np.asarray(e, dtype=float)
+        mu = self.b0 * e + self.state[0]
+        state_mode = self.controller.mode == "state"
+        fed = mu + noise if state_mode and noise is not None else mu
+        new = self.b_rest * e - self.a_rest * fed
+        new[:-1] += self.state[1:]
+        self.state = new
+        u = 0.0 + fed[:, 0]
+        for i in range(1, fed.shape[1]):
+            u = u + fed[:, i]
+        if not state_mode and noise is not None:
+            u = u + noise[:, 0]
+        return u, fed

@@ -28,6 +28,7 @@ __all__ = [
     "mean_gradient_output",
     "regressor_rows",
     "score",
+    "lagged_score_sums",
     "gaussian_log_likelihood",
     "mean_output",
     "mean_state",
@@ -155,6 +156,52 @@ def score(eps, sigma, dmu, alive=None) -> np.ndarray:
     if alive is not None:
         # where(), not a product: a diverging filter's inf times a dead step's 0 would be NaN
         out = np.where(np.asarray(alive, dtype=bool)[..., None], out, 0.0)
+    return out
+
+
+def lagged_score_sums(c, sources, degree: int) -> np.ndarray:
+    """psi = sum_t c_t * x_t over an episode, x_t the lagged rows of eq. 57, without the rows.
+
+    Parameters
+    ----------
+    c : array_like, shape (n_trials, horizon)
+        The per-step weight eps_t / sigma^2 (zero on steps not taken).
+    sources : (array_like, array_like), each shape (n_trials, horizon)
+        The two signals whose delayed copies make the rows: (p, q) of
+        :func:`mean_gradient_output` in ``output`` mode, (e, fed back) in ``state`` mode.
+        Values on steps not taken must be finite (they are multiplied by c = 0).
+    degree : int
+
+    Returns
+    -------
+    ndarray, shape (n_trials, 2*degree - 1)
+        Bit for bit ``score(...).sum(axis=1)`` of the full (n_trials, horizon, n_params) tensor:
+        the same products, summed over t in the same (sequential) order, in O(n_trials * n_params)
+        memory instead of O(n_trials * horizon * n_params).
+
+    Notes
+    -----
+    Row element j < m of step t is ``first[t - k]`` with lag k = m-1-j, and element m + i is
+    ``second[t - k]`` with k = m-1-i (0 before t = 0). So every parameter's sum is a lagged
+    dot product, sum_{t >= k} c_t first[t - k], over the leading axis of time-major arrays
+    (``einsum("tn,tn->n")``, which accumulates in order t = k, k+1, ..., exactly as the sum over
+    the tensor's time axis does; the terms before t = k are zeros there). The tests check the
+    two bit for bit.
+    """
+    c = np.asarray(c, dtype=float)
+    n, horizon = c.shape
+    m = int(degree)
+    c_t = np.ascontiguousarray(c.T)  # (horizon, n): reductions over axis 0 run in time order
+    first, second = (np.ascontiguousarray(np.asarray(src, dtype=float).T) for src in sources)
+    out = np.zeros((n, 2 * m - 1))
+    for j in range(m):
+        k = m - 1 - j
+        if k < horizon:
+            out[:, j] = np.einsum("tn,tn->n", c_t[k:], first[: horizon - k])
+    for i in range(m - 1):
+        k = m - 1 - i
+        if k < horizon:
+            out[:, m + i] = np.einsum("tn,tn->n", c_t[k:], second[: horizon - k])
     return out
 
 

@@ -275,17 +275,31 @@ def _estimate(cfg: LearnerConfig, dlogpi, rewards) -> Estimate:
     return Estimate(res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method)
 
 
-def _robust_estimate(cfg: LearnerConfig, controller, theta, ep, trials):
+def _summed(cfg: LearnerConfig) -> bool:
+    """The estimator needs only psi_n = sum_t dlogpi and R_n (constant-baseline eNAC, REINFORCE)."""
+    return cfg.estimator == "reinforce" or cfg.baseline == "constant"
+
+
+def _robust_estimate(cfg: LearnerConfig, controller, theta, ep, trials, psi=None):
     """The update's estimate from the exploring trials that stayed finite.
+
+    ``psi`` (n_trials, n_params), when given, is the trials' summed scores
+    (:meth:`SumController.score_sums`, for an estimator that needs no more, see
+    :func:`_summed`): the estimator then gets one-step "episodes" (psi_n, R_n), which gives
+    bit for bit the estimate from the full score tensor without forming it.
 
     Returns ``(estimate, n_excluded)``; the estimate is the skip reason (a str) when fewer than
     two trials are usable or the estimator overflowed. A diverged episode (non-finite control
     or simulation), or one whose scores or rewards are not finite, is left out: its record
     says nothing reliable about the gradient.
     """
-    with np.errstate(over="ignore", invalid="ignore"):  # checked just below
-        dlogpi = controller.scores(theta, ep.e[trials], ep.noise[trials], ep.applied[trials], ep.alive[trials])
     rewards = ep.rewards[trials]
+    if psi is None:
+        with np.errstate(over="ignore", invalid="ignore"):  # checked just below
+            dlogpi = controller.scores(theta, ep.e[trials], ep.noise[trials], ep.applied[trials],
+                                       ep.alive[trials])
+    else:
+        dlogpi, rewards = psi[:, None, :], rewards.sum(axis=1)[:, None]
     usable = ~ep.diverged[trials] & np.isfinite(dlogpi).all(axis=(1, 2)) & np.isfinite(rewards).all(axis=1)
     n_usable = int(usable.sum())
     excluded = usable.size - n_usable
@@ -390,6 +404,14 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
         radii = controller.spectral_radius(thetas)
+        psi = None
+        if k < U and _summed(cfg):
+            def trials_of(a):
+                return a.reshape((S, per_seed) + a.shape[1:])[:, :T]
+
+            with np.errstate(over="ignore", invalid="ignore"):  # non-finite sums are excluded below
+                psi = controller.score_sums(thetas, trials_of(ep.e), trials_of(ep.noise), trials_of(ep.applied),
+                                            trials_of(ep.alive))
         grads, quads = [], []
         for i in range(S):
             trials = slice(i * per_seed, i * per_seed + T)
@@ -403,7 +425,7 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
             hist["spectral_radius"][i, k] = radii[i]
             if k == U:
                 continue
-            est, excluded = _robust_estimate(cfg, controller, thetas[i], ep, trials)
+            est, excluded = _robust_estimate(cfg, controller, thetas[i], ep, trials, None if psi is None else psi[i])
             hist["excluded"][i, k] = excluded
             if isinstance(est, str):  # skipped: the reason
                 hist["method"][i, k] = est

@@ -103,11 +103,14 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
 
     batch.reset(starts)
     run = controller.start(theta)
-    e_rec = np.zeros((n, horizon, k))
-    applied_rec = np.zeros((n, horizon, k))
-    u_rec = np.zeros((n, horizon))
-    rewards = np.zeros((n, horizon))
-    alive = np.zeros((n, horizon), dtype=bool)
+    # Time-major records (one contiguous row per step), returned as (N, H, ...) views.
+    e_rec = np.zeros((horizon, n, k))
+    applied_rec = np.zeros((horizon, n, k))
+    u_rec = np.zeros((horizon, n))
+    rewards = np.zeros((horizon, n))
+    alive = np.zeros((horizon, n), dtype=bool)
+    noise_t = None if noise is None else np.ascontiguousarray(noise.transpose(1, 0, 2))
+    sensor_t = None if sensor_noise is None else np.ascontiguousarray(sensor_noise.transpose(1, 0, 2))
     active = np.ones(n, dtype=bool)
     end_step = np.full(n, horizon)
     failed = np.zeros(n, dtype=bool)
@@ -117,58 +120,65 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
     states = np.zeros((n, horizon + 1, final_state.shape[1])) if record_state else None
     if record_state:
         states[:, 0] = batch.state()
-    all_active = True
-    for t in range(horizon):
-        e = batch.controller_inputs(None if sensor_noise is None else sensor_noise[:, t])
-        with np.errstate(over="ignore", invalid="ignore"):  # an unstable filter may overflow: caught below
-            u, applied = run.step(e, None if noise is None else noise[:, t])
-        bad_u = ~np.isfinite(u)
-        if bad_u.any():
-            # An unstable policy blew up: a diverged failure at this step. No NaN is applied, and the
-            # step counts as not taken (alive False, inputs and outputs recorded as 0), so the
-            # episode's record stays finite.
-            newly = bad_u & active
-            diverged |= newly
-            u = np.where(bad_u, 0.0, u)
-            acting = active & ~newly
-            e = np.where(acting[:, None], e, 0.0)
-            applied = np.where(acting[:, None] & np.isfinite(applied), applied, 0.0)
-        else:
+    all_active = True  # no episode has ended
+    any_diverged = False
+    with np.errstate(over="ignore", invalid="ignore"):  # an unstable filter may overflow: caught below
+        for t in range(horizon):
+            e = batch.controller_inputs(None if sensor_t is None else sensor_t[t])
+            u, applied = run.step(e, None if noise_t is None else noise_t[t])
             acting = active
-        if not all_active:
-            u = np.where(active, u, 0.0)
-            e = np.where(active[:, None], e, 0.0)
-            applied = np.where(active[:, None], applied, 0.0)
-        e_rec[:, t] = e
-        applied_rec[:, t] = applied
-        u_rec[:, t] = u
-        alive[:, t] = acting
-        batch.apply(u)
-        out = batch.outcome()
-        if record_state:
-            states[:, t + 1] = batch.state()
-        ended = active & (out.done | diverged)
-        rewards[:, t] = np.where(active, np.where(diverged & active, out.fill, out.reward), fill)
-        if ended.any():
-            end_step[ended] = t
-            failed |= ended & (out.failed | diverged)
-            diverged |= ended & out.diverged
-            fill = np.where(ended, out.fill, fill)
-            final_state[ended] = batch.state()[ended]
-            active = active & ~ended
-            all_active = False
-            if not active.any():
-                rewards[:, t + 1 :] = fill[:, None]
-                break
+            if not np.isfinite(u).all():
+                # An unstable policy blew up: a diverged failure at this step. No NaN is applied, and
+                # the step counts as not taken (alive False, inputs and outputs recorded as 0), so the
+                # episode's record stays finite.
+                bad_u = ~np.isfinite(u)
+                newly = bad_u & active
+                diverged |= newly
+                any_diverged = True
+                u = np.where(bad_u, 0.0, u)
+                acting = active & ~newly
+                e = np.where(acting[:, None], e, 0.0)
+                applied = np.where(acting[:, None] & np.isfinite(applied), applied, 0.0)
+            if not all_active:
+                u = np.where(active, u, 0.0)
+                e = np.where(active[:, None], e, 0.0)
+                applied = np.where(active[:, None], applied, 0.0)
+            e_rec[t] = e
+            applied_rec[t] = applied
+            u_rec[t] = u
+            alive[t] = acting
+            batch.apply(u)
+            out = batch.outcome()
+            if record_state:
+                states[:, t + 1] = batch.state()
+            if all_active and not any_diverged:
+                rewards[t] = out.reward
+                ended = out.done
+            else:
+                rewards[t] = np.where(active, np.where(diverged & active, out.fill, out.reward), fill)
+                ended = active & (out.done | diverged)
+            if ended.any():
+                end_step[ended] = t
+                failed |= ended & (out.failed | diverged)
+                diverged |= ended & out.diverged
+                fill = np.where(ended, out.fill, fill)
+                final_state[ended] = batch.state()[ended]
+                active = active & ~ended
+                all_active = False
+                if not active.any():
+                    rewards[t + 1 :] = fill[None, :]
+                    break
     if active.any():
         final_state[active] = batch.state()[active]
+    alive = alive.T
     if noise is None:
         noise_rec = np.zeros((n, horizon, controller.n_noise))
     else:
         noise_rec = noise * alive[..., None]
     extra = {"states": states} if record_state else {}
-    return Episodes(e_rec, noise_rec, applied_rec, u_rec, rewards, alive, end_step, failed, diverged,
-                    final_state, extra)
+    # rewards in trial-major memory: a return sums a contiguous row (numpy's pairwise order, as ever)
+    return Episodes(e_rec.transpose(1, 0, 2), noise_rec, applied_rec.transpose(1, 0, 2), u_rec.T,
+                    np.ascontiguousarray(rewards.T), alive, end_step, failed, diverged, final_state, extra)
 
 
 def evaluate(plant, controller: SumController, thetas, starts, horizon: int, nthread: int = 1,

@@ -74,10 +74,15 @@ def unstable_mask(sim) -> np.ndarray:
         import mujoco
 
         w = mujoco.mjtWarning
-        _BAD_STATE_WARNINGS = [int(w.mjWARN_BADQPOS), int(w.mjWARN_BADQVEL), int(w.mjWARN_BADQACC),
-                               int(w.mjWARN_BADCTRL)]
+        codes = sorted(int(c) for c in (w.mjWARN_BADQPOS, w.mjWARN_BADQVEL, w.mjWARN_BADQACC, w.mjWARN_BADCTRL))
+        # a slice (a view, no copy, on every control step) when the four codes are adjacent
+        _BAD_STATE_WARNINGS = slice(codes[0], codes[-1] + 1) if codes == list(range(codes[0], codes[-1] + 1)) \
+            else codes
     counts = sim.warning[:, _BAD_STATE_WARNINGS, 0]
-    return (counts.sum(axis=1) > 0) | (np.asarray(sim.status) != 0)
+    status = np.asarray(sim.status)
+    if not (counts.any() or status.any()):  # the usual case, without per-row reductions
+        return np.zeros(status.shape[0], dtype=bool)
+    return counts.any(axis=1) | (status != 0)
 
 
 def _is_int(value) -> bool:

@@ -163,17 +163,20 @@ class CartPoleBatch(MujocoBatch):
 
     def outcome(self) -> Outcome:
         p = self.params
-        x = self.qpos[:, 0]
-        angle = self.qpos[:, 1]
-        finite = np.isfinite(x) & np.isfinite(angle) & np.all(np.isfinite(self.qvel), axis=1)
+        q = self.qpos
+        size = np.abs(q)  # |x|, |angle| (NaN stays NaN and compares False)
         # MuJoCo resets a simulation whose state blew up, so its warning counters tell.
-        diverged = ~finite | unstable_mask(self.sim)
-        with np.errstate(invalid="ignore"):
-            failed = diverged | (np.abs(x) > p.x_limit) | (np.abs(angle) > p.angle_limit)
-            target = in_target(p, self.qpos)
+        diverged = unstable_mask(self.sim)
+        finite_q, finite_v = np.isfinite(q), np.isfinite(self.qvel)
+        if not (finite_q.all() and finite_v.all()):
+            diverged = diverged | ~(finite_q.all(axis=1) & finite_v.all(axis=1))
+        failed = diverged | (size[:, 0] > p.x_limit) | (size[:, 1] > p.angle_limit)
+        target = (size[:, 0] <= p.target_x) & (size[:, 1] <= p.target_angle)  # in_target, eq. 67
         reward = np.where(target & ~failed, 0.0, -1.0)
-        fill = np.full(self.n_sims, -1.0)
-        return Outcome(reward, failed, fill, failed, diverged)
+        if getattr(self, "_fill", None) is None:
+            self._fill = np.full(self.n_sims, -1.0)
+            self._fill.flags.writeable = False  # shared by every step's outcome
+        return Outcome(reward, failed, self._fill, failed, diverged)
 
 
 class CartPole(MujocoPlant):
