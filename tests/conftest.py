@@ -91,3 +91,19 @@ def assert_same_roots(actual, expected, tol: float) -> None:
 @pytest.fixture
 def rng() -> np.random.Generator:
     return np.random.default_rng(20240601)
+
+
+@pytest.fixture(scope="session")
+def cartpole_imitation():
+    """(plant, theta0): the default cart-pole and the degree-10 imitation of a PD demonstration from
+    (0.5 m, 0.05 rad), the learners' usual start."""
+    from zpolicy.demonstrators import pd_sample_controllers
+    from zpolicy.imitation import fit_zpolicy
+    from zpolicy.plants.cartpole import CartPole
+    from zpolicy.rollout import rollout
+
+    plant = CartPole()
+    demo, theta_demo = pd_sample_controllers(plant.control_period, 1.0, 2.0, 30.0, 5.0)
+    ep = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
+    parts = [fit_zpolicy(ep.e[0, :, i], ep.applied[0, :, i], 10).policy.theta for i in range(2)]
+    return plant, np.concatenate(parts)

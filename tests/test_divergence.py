@@ -4,22 +4,10 @@ import numpy as np
 import pytest
 
 from zpolicy import SumController
-from zpolicy.demonstrators import pd_sample_controllers
 from zpolicy.estimators import enac
 from zpolicy.exploration import score
-from zpolicy.imitation import fit_zpolicy
 from zpolicy.learn import SKIPPED, LearnerConfig, _robust_estimate, propose_step, train
-from zpolicy.plants.cartpole import CartPole
 from zpolicy.rollout import Episodes, rollout
-
-
-@pytest.fixture(scope="module")
-def setup():
-    plant = CartPole()
-    demo, theta_demo = pd_sample_controllers(plant.control_period, 1.0, 2.0, 30.0, 5.0)
-    ep = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
-    parts = [fit_zpolicy(ep.e[0, :, i], ep.applied[0, :, i], 10).policy.theta for i in range(2)]
-    return plant, np.concatenate(parts)
 
 
 def test_score_is_exactly_zero_on_dead_steps_even_where_the_filter_overflowed():
@@ -33,8 +21,8 @@ def test_score_is_exactly_zero_on_dead_steps_even_where_the_filter_overflowed():
     assert np.all(out[0, 3] == 0)
 
 
-def test_a_step_whose_control_is_not_finite_is_not_alive_and_leaves_a_finite_record(setup):
-    plant, theta0 = setup
+def test_a_step_whose_control_is_not_finite_is_not_alive_and_leaves_a_finite_record(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     theta = np.tile(theta0, (2, 1))
     theta[1, 10:19] = 0.0
@@ -48,8 +36,8 @@ def test_a_step_whose_control_is_not_finite_is_not_alive_and_leaves_a_finite_rec
         assert np.all(np.isfinite(rec))
 
 
-def test_diverged_trials_are_left_out_of_the_estimate(setup):
-    plant, theta0 = setup
+def test_diverged_trials_are_left_out_of_the_estimate(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     rng = np.random.default_rng(1)
     n, H = 8, 60
@@ -70,9 +58,9 @@ def test_diverged_trials_are_left_out_of_the_estimate(setup):
     assert _robust_estimate(cfg, ctrl, theta0, all_gone, slice(0, n)) == ("diverged", n - 1)
 
 
-def test_learning_rate_5_ends_as_a_recorded_outcome_not_a_crash(setup):
+def test_learning_rate_5_ends_as_a_recorded_outcome_not_a_crash(cartpole_imitation):
     """The issue's reproducer: learning rate 5 at the paper's horizon raised 'dlogpi contains NaN or inf'."""
-    plant, theta0 = setup
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     cfg = LearnerConfig(trials_per_update=12, updates=3, horizon=500, learning_rate=5.0)
     h = train(plant, ctrl, theta0, [0.5, 0.05], cfg, 0, [0, 1])
@@ -86,8 +74,8 @@ def test_learning_rate_5_ends_as_a_recorded_outcome_not_a_crash(setup):
     assert np.all(h.step_norm[skipped] == 0)
 
 
-def test_unstable_policies_are_recorded_per_round(setup):
-    plant, theta0 = setup
+def test_unstable_policies_are_recorded_per_round(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     cfg = LearnerConfig(trials_per_update=6, updates=2, horizon=60, learning_rate=0.005)
     h = train(plant, ctrl, theta0, [0.5, 0.05], cfg, 0, [0])

@@ -6,25 +6,13 @@ import pytest
 
 from zpolicy import SumController
 from zpolicy.controllers import ControllerRun, FusedRun
-from zpolicy.demonstrators import pd_sample_controllers
-from zpolicy.imitation import fit_zpolicy
-from zpolicy.plants.cartpole import CartPole
 from zpolicy.policy import BatchedFilter
 from zpolicy.rollout import rollout
 
 
-@pytest.fixture(scope="module")
-def setup():
-    plant = CartPole()
-    demo, theta_demo = pd_sample_controllers(plant.control_period, 1.0, 2.0, 30.0, 5.0)
-    ep = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
-    parts = [fit_zpolicy(ep.e[0, :, i], ep.applied[0, :, i], 10).policy.theta for i in range(2)]
-    return plant, np.concatenate(parts)
-
-
 @pytest.mark.parametrize("mode", ["output", "state"])
-def test_score_sums_equal_the_summed_score_tensor_bit_for_bit(setup, mode):
-    plant, theta0 = setup
+def test_score_sums_equal_the_summed_score_tensor_bit_for_bit(cartpole_imitation, mode):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0, mode)
     rng = np.random.default_rng(3)
     G, T, H = 3, 12, 400

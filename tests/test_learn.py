@@ -7,20 +7,9 @@ from scipy import signal
 
 from zpolicy import SumController, streams
 from zpolicy.demonstrators import pd_sample_controllers
-from zpolicy.imitation import fit_zpolicy
 from zpolicy.learn import GuardEvent, History, LearnerConfig, propose_step, seed_streams, train, train_parallel
-from zpolicy.plants.cartpole import CartPole
 from zpolicy.policy import theta_to_ba
 from zpolicy.rollout import evaluate, rollout
-
-
-@pytest.fixture(scope="module")
-def setup():
-    plant = CartPole()
-    demo, theta_demo = pd_sample_controllers(plant.control_period, 1.0, 2.0, 30.0, 5.0)
-    ep = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
-    parts = [fit_zpolicy(ep.e[0, :, i], ep.applied[0, :, i], 10).policy.theta for i in range(2)]
-    return plant, np.concatenate(parts)
 
 
 def small_cfg(**kw):
@@ -29,8 +18,8 @@ def small_cfg(**kw):
     return LearnerConfig(**base)
 
 
-def test_imitation_of_pd_reproduces_demonstration_in_closed_loop(setup):
-    plant, theta0 = setup
+def test_imitation_of_pd_reproduces_demonstration_in_closed_loop(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     demo, theta_demo = pd_sample_controllers(plant.control_period, 1.0, 2.0, 30.0, 5.0)
     a = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
     b = rollout(plant.batch(1), SumController((10, 10), 0.0), theta0[None], np.array([[0.5, 0.05]]), 300)
@@ -40,8 +29,8 @@ def test_imitation_of_pd_reproduces_demonstration_in_closed_loop(setup):
 
 
 @pytest.mark.parametrize("mode", ["output", "state"])
-def test_rollout_records_what_lfilter_gives(setup, mode):
-    plant, theta0 = setup
+def test_rollout_records_what_lfilter_gives(cartpole_imitation, mode):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0, mode)
     rng = np.random.default_rng(0)
     n, H = 4, 80
@@ -62,8 +51,8 @@ def test_rollout_records_what_lfilter_gives(setup, mode):
     np.testing.assert_allclose(ep.u, ep.applied.sum(axis=-1) + extra, atol=1e-12)
 
 
-def test_failed_episodes_are_masked_and_count_minus_one(setup):
-    plant, theta0 = setup
+def test_failed_episodes_are_masked_and_count_minus_one(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 0.0)
     starts = np.array([[0.5, 0.05], [0.0, 0.6]])  # the second cannot be saved and fails early
     ep = rollout(plant.batch(2), ctrl, np.tile(theta0, (2, 1)), starts, 100)
@@ -77,8 +66,8 @@ def test_failed_episodes_are_masked_and_count_minus_one(setup):
     assert np.all(dlogpi[1, end + 1 :] == 0)
 
 
-def test_unstable_policy_is_a_recorded_divergence_not_nan(setup):
-    plant, theta0 = setup
+def test_unstable_policy_is_a_recorded_divergence_not_nan(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((2, 2), 0.0)
     theta = np.array([[0.0, 1.0, 3.0, 0.0, 1.0, 3.0]])  # y(t) = e(t) + 3 y(t-1): explodes
     ep = rollout(plant.batch(1), ctrl, theta, np.array([[0.5, 0.05]]), 500)
@@ -86,8 +75,8 @@ def test_unstable_policy_is_a_recorded_divergence_not_nan(setup):
     assert np.all(np.isfinite(ep.rewards)) and np.all(np.isfinite(ep.u))
 
 
-def test_same_seed_same_numbers_and_adding_seeds_changes_nothing(setup):
-    plant, theta0 = setup
+def test_same_seed_same_numbers_and_adding_seeds_changes_nothing(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     cfg = small_cfg()
     a = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=7, seed_indices=[0, 1])
@@ -101,8 +90,8 @@ def test_same_seed_same_numbers_and_adding_seeds_changes_nothing(setup):
     assert np.any(a.theta[:, 1] != a.theta[:, 0])  # it did update
 
 
-def test_parallel_workers_give_the_single_process_numbers(setup):
-    plant, theta0 = setup
+def test_parallel_workers_give_the_single_process_numbers(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     cfg = small_cfg(updates=1)
     a = train(plant, ctrl, theta0, [0.5, 0.05], cfg, root_seed=3, seed_indices=[0, 1, 2])
@@ -112,8 +101,8 @@ def test_parallel_workers_give_the_single_process_numbers(setup):
         np.testing.assert_array_equal(value, getattr(b, key))
 
 
-def test_line_search_with_one_scale_takes_that_fraction_of_the_fixed_step(setup):
-    plant, theta0 = setup
+def test_line_search_with_one_scale_takes_that_fraction_of_the_fixed_step(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     # 300 steps: long enough to reach the target, so the returns and the gradient are not constant
     fixed = train(plant, ctrl, theta0, [0.5, 0.05], small_cfg(updates=1, horizon=300), root_seed=0,
@@ -131,8 +120,8 @@ def test_line_search_with_one_scale_takes_that_fraction_of_the_fixed_step(setup)
     np.testing.assert_allclose(half.theta[:, 1] - theta0, 0.5 * (fixed.theta[:, 1] - theta0), rtol=0, atol=1e-12)
 
 
-def test_line_search_keeps_the_scale_with_the_best_mean_return(setup):
-    plant, theta0 = setup
+def test_line_search_keeps_the_scale_with_the_best_mean_return(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     scales, trials, horizon = (0.5, 1.0, 2.0), 2, 300
     cfg = small_cfg(updates=1, horizon=horizon, step_rule="line_search", line_search_scales=scales,
@@ -196,8 +185,8 @@ def test_learner_config_keeps_valid_values():
 
 
 @pytest.fixture(scope="module")
-def history(setup):
-    plant, theta0 = setup
+def history(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     cfg = small_cfg(updates=2)
     return train(plant, SumController((10, 10), 2.0), theta0, [0.5, 0.05], cfg, root_seed=5, seed_indices=[0, 1, 2])
 
@@ -232,8 +221,8 @@ def test_history_from_arrays_round_trips_and_rejects_bad_keys(history, tmp_path)
         History.from_arrays({**history.arrays(), "lam": history.lam[:, :1]})
 
 
-def test_history_concatenate_equals_one_process_train(setup, history):
-    plant, theta0 = setup
+def test_history_concatenate_equals_one_process_train(cartpole_imitation, history):
+    plant, theta0 = cartpole_imitation
     cfg = small_cfg(updates=2)
     parts = [train(plant, SumController((10, 10), 2.0), theta0, [0.5, 0.05], cfg, root_seed=5, seed_indices=s)
              for s in ([0], [1, 2])]
@@ -244,8 +233,8 @@ def test_history_concatenate_equals_one_process_train(setup, history):
         History.concatenate([])
 
 
-def test_evaluate_is_a_noise_free_rollout(setup):
-    plant, theta0 = setup
+def test_evaluate_is_a_noise_free_rollout(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)
     starts = np.array([[0.5, 0.05], [0.2, -0.05]])
     ep = evaluate(plant, ctrl, np.tile(theta0, (2, 1)), starts, 80)
