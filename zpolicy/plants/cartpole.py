@@ -119,8 +119,7 @@ def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, forc
 def in_target(params: CartPoleParams, positions) -> np.ndarray:
     """The target region of eq. 67 for rows (x, angle, ...): |x| <= target_x and |angle| <= target_angle."""
     positions = np.atleast_2d(np.asarray(positions, dtype=float))
-    with np.errstate(invalid="ignore"):
-        return (np.abs(positions[:, 0]) <= params.target_x) & (np.abs(positions[:, 1]) <= params.target_angle)
+    return (np.abs(positions[:, 0]) <= params.target_x) & (np.abs(positions[:, 1]) <= params.target_angle)
 
 
 @dataclass(frozen=True)
@@ -171,7 +170,7 @@ class CartPoleBatch(MujocoBatch):
         if not (finite_q.all() and finite_v.all()):
             diverged = diverged | ~(finite_q.all(axis=1) & finite_v.all(axis=1))
         failed = diverged | (size[:, 0] > p.x_limit) | (size[:, 1] > p.angle_limit)
-        target = (size[:, 0] <= p.target_x) & (size[:, 1] <= p.target_angle)  # in_target, eq. 67
+        target = in_target(p, q)
         reward = np.where(target & ~failed, 0.0, -1.0)
         if getattr(self, "_fill", None) is None:
             self._fill = np.full(self.n_sims, -1.0)
