@@ -21,9 +21,8 @@ from pathlib import Path
 from pipeline import experiments
 from zpolicy import lifeline
 from pipeline.config import ConfigError, RunConfig, plain, typed
-from pipeline.io import Folder, atomic_write, json_bytes
+from pipeline.io import ROOT, Folder, atomic_write, json_bytes
 
-ROOT = Path(__file__).resolve().parents[1]
 CONF = ROOT / "conf"
 SECTIONS = ("plant", "policy", "learner", "learners", "train", "demo", "imitate", "generalise", "anchor",
             "evaluate")

@@ -100,9 +100,9 @@ def learning_faults(h) -> dict:
     ``max_spectral_radius``, ``final_spectral_radius_max``
         Largest pole magnitude over all rounds, and over the final policies.
     """
-    from zpolicy.learn import SKIPPED
+    from zpolicy.learn import is_skipped
 
-    skipped = np.isin(np.asarray(h["method"]), SKIPPED)
+    skipped = is_skipped(h["method"])
     radius = np.asarray(h["spectral_radius"], float)
     return {
         "diverged_trials": int(np.sum(h["diverged"])),
@@ -118,10 +118,10 @@ def learning_faults(h) -> dict:
 
 def mean_over_taken(values, method) -> float:
     """Mean of a per-update diagnostic (lam, step norm) over the updates that were not skipped; 0 if none."""
-    from zpolicy.learn import SKIPPED
+    from zpolicy.learn import is_skipped
 
     values = np.asarray(values, float)
-    taken = ~np.isin(np.asarray(method), SKIPPED)
+    taken = ~is_skipped(method)
     if taken.all():
         return float(values.mean()) if values.size else 0.0
     return float(values[taken].mean()) if taken.any() else 0.0

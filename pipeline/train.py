@@ -33,6 +33,7 @@ def main(run: app.Run) -> None:
     hist = exp.train(variant, theta0, run.config.workers, run.progress)
     run.out.write_npz("history.npz", hist.arrays())
     ev = hist.eval_reward
+    faults = metrics.learning_faults(hist.arrays())
     summary = {
         "experiment": exp.name,
         "variant": variant,
@@ -47,14 +48,13 @@ def main(run: app.Run) -> None:
         "eval_reward_min": ev[:, 1:].min(axis=1) if ev.shape[1] > 1 else ev[:, 0],
         "guard_events": int((hist.guard > 0).sum()),
         "estimator_methods": {str(k): int(v) for k, v in zip(*np.unique(hist.method, return_counts=True))},
-        **metrics.learning_faults(hist.arrays()),
+        **faults,
         "skipped_updates_per_run": hist.skipped.sum(axis=1),
         "final_spectral_radius": hist.spectral_radius[:, -1],
     }
     run.out.write_json("summary.json", summary)
     log.info("%s %s: eval reward initial %.1f, final %.1f +- %.1f -> %s", exp.name, variant, ev[:, 0].mean(),
              ev[:, -1].mean(), ev[:, -1].std(), run.out.root)
-    faults = metrics.learning_faults(hist.arrays())
     if faults["skipped_updates"] or faults["runs_unstable_at_end"]:
         log.warning("warning: %d update(s) skipped in %d run(s) (%d trial(s) excluded, %d diverged); %d run(s) end "
                     "with an unstable policy (largest pole radius %.3g)", faults["skipped_updates"],

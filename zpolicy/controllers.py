@@ -171,8 +171,7 @@ class SumController:
         horizon = e.shape[2]
         live = None if alive is None else np.asarray(alive, dtype=bool).reshape(n, horizon)
         parts = []
-        for i, d in enumerate(self.degrees):
-            thetas_i = self.split(thetas)[i]
+        for i, (thetas_i, d) in enumerate(zip(self.split(thetas), self.degrees)):
             eps = noise[..., 0 if self.mode == "output" else i].reshape(n, horizon)
             if self.mode == "output":
                 firsts, seconds = [], []

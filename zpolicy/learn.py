@@ -39,6 +39,11 @@ SKIPPED_OVERFLOW = "overflow"  # the estimate or the step overflowed (FloatingPo
 SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW)
 
 
+def is_skipped(method) -> np.ndarray:
+    """Which updates were skipped, from ``History.method`` (an array of str)."""
+    return np.isin(np.asarray(method), SKIPPED)
+
+
 class GuardEvent(enum.IntEnum):
     """What the stability guard of :func:`propose_step` did to a step (``History.guard`` holds the values)."""
 
@@ -149,7 +154,7 @@ class History:
     @property
     def skipped(self) -> np.ndarray:
         """(S, U) bool: the update was skipped (see ``method``)."""
-        return np.isin(self.method, SKIPPED)
+        return is_skipped(self.method)
 
     def arrays(self) -> dict[str, np.ndarray]:
         """Field name -> array, in field order (the order files are written in)."""
