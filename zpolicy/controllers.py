@@ -169,27 +169,34 @@ class SumController:
             raise ValueError("state mode needs the applied per-filter outputs")
         n = e.shape[0] * e.shape[1]
         horizon = e.shape[2]
-        live = None if alive is None else np.asarray(alive, dtype=bool).reshape(n, horizon)
+        # Everything below is time-major, (horizon, n): lfilter runs along axis 0 and the lagged
+        # sums reduce over it, with no transposed copy (the arithmetic per element is unchanged).
+        live_t = None if alive is None else np.asarray(alive, dtype=bool).reshape(n, horizon).T
+        if live_t is not None and live_t.all():
+            live_t = None  # where(True, x, 0) is x
+        weights = {}
         parts = []
         for i, (thetas_i, d) in enumerate(zip(self.split(thetas), self.degrees)):
-            eps = noise[..., 0 if self.mode == "output" else i].reshape(n, horizon)
+            col = 0 if self.mode == "output" else i
+            if col not in weights:
+                c_t = np.divide(noise[..., col].reshape(n, horizon).T, self.sigma**2, order="C")
+                weights[col] = c_t if live_t is None else np.where(live_t, c_t, 0.0)
             if self.mode == "output":
                 firsts, seconds = [], []
                 for g in range(G):
                     b, a = theta_to_ba(thetas_i[g], d)
-                    mu = signal.lfilter(b, a, e[g, ..., i], axis=-1)
-                    firsts.append(signal.lfilter([1.0], a, e[g, ..., i], axis=-1))
-                    seconds.append(signal.lfilter([1.0], a, mu, axis=-1))
-                first, second = np.concatenate(firsts), np.concatenate(seconds)
+                    e_t = e[g, ..., i].T  # (horizon, n_trials)
+                    mu = signal.lfilter(b, a, e_t, axis=0)
+                    firsts.append(signal.lfilter([1.0], a, e_t, axis=0))
+                    seconds.append(signal.lfilter([1.0], a, mu, axis=0))
+                first, second = np.concatenate(firsts, axis=1), np.concatenate(seconds, axis=1)
             else:
-                first = e[..., i].reshape(n, horizon)
-                second = np.asarray(applied, dtype=float)[..., i].reshape(n, horizon)
-            if live is not None:
-                first, second = np.where(live, first, 0.0), np.where(live, second, 0.0)
-            c = eps / self.sigma**2
-            if live is not None:
-                c = np.where(live, c, 0.0)
-            parts.append(lagged_score_sums(c, (first, second), d))
+                first = e[..., i].reshape(n, horizon).T
+                second = np.asarray(applied, dtype=float)[..., i].reshape(n, horizon).T
+            if live_t is not None:
+                first, second = np.where(live_t, first, 0.0), np.where(live_t, second, 0.0)
+            # lagged_score_sums takes (n, horizon) arrays: transposed views, made contiguous for free
+            parts.append(lagged_score_sums(weights[col].T, (first.T, second.T), d))
         return np.concatenate(parts, axis=-1).reshape(e.shape[0], e.shape[1], self.n_params)
 
 
@@ -249,18 +256,25 @@ class FusedRun(ControllerRun):
         self.b_rest = np.ascontiguousarray(b[:, 1:].transpose(1, 0, 2))  # (m-1, N, k)
         self.a_rest = np.ascontiguousarray(a[:, 1:].transpose(1, 0, 2))
         self.state = np.zeros(self.b_rest.shape)
+        self._spare, self._product = np.zeros(self.b_rest.shape), np.zeros(self.b_rest.shape)
+        self._state_mode = controller.mode == "state"
 
     def step(self, e, noise=None):
         e = np.asarray(e, dtype=float)
-        mu = self.b0 * e + self.state[0]
-        state_mode = self.controller.mode == "state"
-        fed = mu + noise if state_mode and noise is not None else mu
-        new = self.b_rest * e - self.a_rest * fed
-        new[:-1] += self.state[1:]
-        self.state = new
+        state = self.state
+        mu = self.b0 * e
+        mu += state[0]
+        fed = mu + noise if self._state_mode and noise is not None else mu
+        # new = b_rest e - a_rest fed, then += the shifted state: written into the spare buffer
+        new, product = self._spare, self._product
+        np.multiply(self.b_rest, e, out=new)
+        np.multiply(self.a_rest, fed, out=product)
+        np.subtract(new, product, out=new)
+        new[:-1] += state[1:]
+        self.state, self._spare = new, state
         u = 0.0 + fed[:, 0]
         for i in range(1, fed.shape[1]):
-            u = u + fed[:, i]
-        if not state_mode and noise is not None:
-            u = u + noise[:, 0]
+            u += fed[:, i]
+        if not self._state_mode and noise is not None:
+            u += noise[:, 0]
         return u, fed

@@ -202,13 +202,18 @@ def regularisation_weight(F: np.ndarray, alpha: float, regulariser: str = "paper
         raise ValueError(f"alpha must be finite and >= 0, got {alpha}")
     if not np.all(np.isfinite(F)):
         raise ValueError("F contains NaN or inf")
+    return _regularisation_weight(F, alpha, regulariser, None)
+
+
+def _regularisation_weight(F: np.ndarray, alpha: float, regulariser: str, rank: int | None) -> float:
+    """:func:`regularisation_weight` of checked arguments; ``rank`` is F's if the caller has it."""
     if regulariser == "pinv" or alpha == 0:
         return 0.0
     if regulariser == "fixed":
         return float(alpha)
     if regulariser == "trace":
         return float(alpha * np.trace(F) / F.shape[0])
-    if int(np.linalg.matrix_rank(F)) < F.shape[0]:
+    if (int(np.linalg.matrix_rank(F)) if rank is None else rank) < F.shape[0]:
         # Rank-deficient (e.g. 29 trials for 38 parameters): det F is 0 in exact arithmetic,
         # while slogdet of the round-off eigenvalues returns an arbitrary sign and size.
         return float(alpha)
@@ -221,6 +226,17 @@ def regularisation_weight(F: np.ndarray, alpha: float, regulariser: str = "paper
 
 def _full_rank(M: np.ndarray) -> bool:
     return int(np.linalg.matrix_rank(M)) == M.shape[0]
+
+
+def _rank_and_cond(F: np.ndarray) -> tuple[int, float]:
+    """``matrix_rank(F)`` and ``cond(F)`` (inf when rank-deficient) from one SVD, as numpy computes each."""
+    s = np.linalg.svd(F, compute_uv=False)
+    rank = int(np.count_nonzero(s > s.max(initial=0) * (max(F.shape) * _EPS)))
+    if rank < F.shape[0]:
+        return rank, float("inf")
+    with np.errstate(all="ignore"):
+        cond = s[0] / s[-1]
+    return rank, float(np.inf if np.isnan(cond) else cond)
 
 
 def enac(dlogpi, rewards, *, baseline: str = "constant", alpha: float = 0.01, regulariser: str = "paper") -> ENACResult:
@@ -317,11 +333,13 @@ def _enac(dlogpi, rewards, baseline, alpha, regulariser, overflow) -> ENACResult
     overflow.check("the reward sum r", r)
     overflow.check("the score-return product g", g)
 
-    lam = regularisation_weight(F, alpha, regulariser)
+    if regulariser not in REGULARISERS:
+        raise ValueError(f"regulariser must be one of {REGULARISERS}, got {regulariser!r}")
+    if not (np.isfinite(alpha) and alpha >= 0):
+        raise ValueError(f"alpha must be finite and >= 0, got {alpha}")
+    rank, cond = _rank_and_cond(F)  # F is finite (checked above)
+    lam = _regularisation_weight(F, alpha, regulariser, rank)
     overflow.check("the regularisation weight lam", lam)
-    rank = int(np.linalg.matrix_rank(F))
-    with np.errstate(divide="ignore"):
-        cond = float(np.linalg.cond(F)) if rank == d else float("inf")
     Freg = F + lam * np.eye(d)
     overflow.check("F + lam I", Freg)
     scaled = m * Freg

@@ -78,11 +78,10 @@ def unstable_mask(sim) -> np.ndarray:
         # a slice (a view, no copy, on every control step) when the four codes are adjacent
         _BAD_STATE_WARNINGS = slice(codes[0], codes[-1] + 1) if codes == list(range(codes[0], codes[-1] + 1)) \
             else codes
-    counts = sim.warning[:, _BAD_STATE_WARNINGS, 0]
-    status = np.asarray(sim.status)
-    if not (counts.any() or status.any()):  # the usual case, without per-row reductions
+    warning, status = np.asarray(sim.warning), np.asarray(sim.status)
+    if not (np.count_nonzero(warning) or np.count_nonzero(status)):  # the usual case: no warning of any kind
         return np.zeros(status.shape[0], dtype=bool)
-    return counts.any(axis=1) | (status != 0)
+    return warning[:, _BAD_STATE_WARNINGS, 0].any(axis=1) | (status != 0)
 
 
 def _is_int(value) -> bool:
@@ -189,6 +188,9 @@ class MujocoBatch:
     sim : mujoco.batch.Batch
     qpos, qvel, ctrl : ndarray, shapes (n_sims, nq), (n_sims, nv), (n_sims, nu)
         Views bound to the simulations' state and controls (writes go to MuJoCo).
+    physics : ndarray or None
+        (n_sims, nq + nv) view of qpos then qvel, one block of each state row (None if MuJoCo's
+        layout ever stops keeping them adjacent).
     """
 
     n_inputs: int
@@ -205,7 +207,26 @@ class MujocoBatch:
         self.qpos = self.sim.bind("qpos")
         self.qvel = self.sim.bind("qvel")
         self.ctrl = self.sim.bind("ctrl")
+        self.physics = _physics_view(self.sim, self.qpos, self.qvel)
 
     def state(self) -> np.ndarray:
         """Physical state (N, nq + nv): qpos then qvel."""
+        if self.physics is not None:
+            return np.array(self.physics)
         return np.concatenate([self.qpos, self.qvel], axis=1)
+
+
+def _physics_view(sim, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray | None:
+    """(N, nq + nv) view of qpos then qvel in the state rows, or None if they are not adjacent.
+
+    MuJoCo's state rows hold the mjtState components in the order of its bits (time, qpos,
+    qvel, ...), so one view covers both and a check of the whole physical state reads it once.
+    """
+    import mujoco
+
+    nq, nv = qpos.shape[1], qvel.shape[1]
+    start = mujoco.mj_stateSize(sim.model, mujoco.mjtState.mjSTATE_TIME)
+    view = sim.state[:, start : start + nq + nv]
+    same = view.shape[1] == nq + nv and view[:, :nq].__array_interface__ == qpos.__array_interface__ \
+        and view[:, nq:].__array_interface__ == qvel.__array_interface__
+    return view if same else None

@@ -8,8 +8,10 @@ ends the episode and counts -1 for every remaining step.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -119,11 +121,14 @@ def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, forc
 def in_target(params: CartPoleParams, positions) -> np.ndarray:
     """The target region of eq. 67 for rows (x, angle, ...): |x| <= target_x and |angle| <= target_angle."""
     positions = np.atleast_2d(np.asarray(positions, dtype=float))
-    return (np.abs(positions[:, 0]) <= params.target_x) & (np.abs(positions[:, 1]) <= params.target_angle)
+    return _in_target(params, np.abs(positions[:, 0]), np.abs(positions[:, 1]))
 
 
-@dataclass(frozen=True)
-class Outcome:
+def _in_target(params: CartPoleParams, abs_x, abs_angle) -> np.ndarray:
+    return (abs_x <= params.target_x) & (abs_angle <= params.target_angle)
+
+
+class Outcome(NamedTuple):
     """A control step's outcome, arrays of shape (N,), as :class:`zpolicy.plants.base.StepOutcome`."""
 
     reward: np.ndarray
@@ -163,19 +168,21 @@ class CartPoleBatch(MujocoBatch):
     def outcome(self) -> Outcome:
         p = self.params
         q = self.qpos
-        size = np.abs(q)  # |x|, |angle| (NaN stays NaN and compares False)
+        # |x|, |angle| as contiguous (N,) rows: every test below reads them once (NaN compares False)
+        abs_x, abs_angle = np.abs(q[:, 0]), np.abs(q[:, 1])
         # MuJoCo resets a simulation whose state blew up, so its warning counters tell.
         diverged = unstable_mask(self.sim)
-        finite_q, finite_v = np.isfinite(q), np.isfinite(self.qvel)
-        if not (finite_q.all() and finite_v.all()):
-            diverged = diverged | ~(finite_q.all(axis=1) & finite_v.all(axis=1))
-        failed = diverged | (size[:, 0] > p.x_limit) | (size[:, 1] > p.angle_limit)
-        target = in_target(p, q)
-        reward = np.where(target & ~failed, 0.0, -1.0)
-        if getattr(self, "_fill", None) is None:
-            self._fill = np.full(self.n_sims, -1.0)
-            self._fill.flags.writeable = False  # shared by every step's outcome
-        return Outcome(reward, failed, self._fill, failed, diverged)
+        # A sum is finite only if every term is (an overflowing sum of finite terms takes the exact test).
+        if not math.isfinite(self.physics.sum() if self.physics is not None else q.sum() + self.qvel.sum()):
+            finite = np.isfinite(q).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
+            diverged = diverged | ~finite
+        failed = diverged | (abs_x > p.x_limit) | (abs_angle > p.angle_limit)
+        reward = np.where(_in_target(p, abs_x, abs_angle) & ~failed, 0.0, -1.0)
+        fill = self.__dict__.get("_fill")
+        if fill is None:
+            fill = self._fill = np.full(self.n_sims, -1.0)
+            fill.flags.writeable = False  # shared by every step's outcome
+        return Outcome(reward, failed, fill, failed, diverged)
 
 
 class CartPole(MujocoPlant):
