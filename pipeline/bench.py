@@ -1,11 +1,11 @@
 """Benchmark: the training loop's cost per simulated step against bare ``mujoco.batch.Batch.step``.
 
-``python -m pipeline.bench [--rounds 9] [--seeds 10] [--updates 2] [--no-growth]`` (``make bench``)
+``python -m pipeline.bench [--rounds 15] [--seeds 10] [--updates 2] [--no-growth]`` (``make bench``)
 prints, in one process and on one MuJoCo thread:
 
-1. **The ratio.** Interleaved rounds of (a) ``zpolicy.learn.train`` at the paper's size (29
-   trials, 500 steps, degree 10, ``--seeds`` learning runs in lockstep, ``--updates``
-   updates: rollouts, scores, estimator and step rule, everything the training stage does
+1. **The ratio.** After one untimed warm-up round, interleaved rounds (alternating which side
+   goes first) of (a) ``zpolicy.learn.train`` at the paper's size (29 trials, 500 steps,
+   degree 10, ``--seeds`` learning runs in lockstep, ``--updates`` updates: rollouts, scores, estimator and step rule, everything the training stage does
    per update) and (b) bare ``Batch.step`` of the same model, batch size and number of
    steps. Each side is timed in CPU seconds of this process (``time.process_time``), so
    other processes on a shared machine do not count. Printed: per-round CPU microseconds
@@ -56,15 +56,31 @@ def bare_steps(plant, start, n_sims: int, steps: int) -> float:
 
 
 def ratio_rounds(exp, theta0, learner, seeds: int, rounds: int):
-    """Per round: (loop us/step, bare us/step) of the training loop and bare stepping, interleaved."""
+    """Per round: (loop us/step, bare us/step) of the training loop and bare stepping, interleaved.
+
+    One untimed warm-up round first (first-call allocations and imports); then the two sides
+    alternate which goes first, so a slow spell of the machine falls on both about equally.
+    """
     n_sims = seeds * (learner.trials_per_update + 1)
     sim_steps = (learner.updates + 1) * n_sims * learner.horizon
+
+    def loop():
+        return _cpu(lambda: train(exp.plant, exp.controller, theta0, exp.start, learner, exp.seed,
+                                  range(seeds), nthread=1))[0]
+
+    def bare():
+        return bare_steps(exp.plant, exp.start, n_sims, (learner.updates + 1) * learner.horizon)
+
+    loop(), bare()  # warm-up, not counted
     out = []
-    for _ in range(rounds):
-        loop, _ = _cpu(lambda: train(exp.plant, exp.controller, theta0, exp.start, learner, exp.seed,
-                                     range(seeds), nthread=1))
-        bare = bare_steps(exp.plant, exp.start, n_sims, (learner.updates + 1) * learner.horizon)
-        out.append((1e6 * loop / sim_steps, 1e6 * bare / sim_steps))
+    for r in range(rounds):
+        if r % 2 == 0:
+            a = loop()
+            b = bare()
+        else:
+            b = bare()
+            a = loop()
+        out.append((1e6 * a / sim_steps, 1e6 * b / sim_steps))
     return out
 
 
@@ -115,7 +131,7 @@ def main(argv=None) -> None:
     parser.add_argument("--exp", default="cartpole")
     parser.add_argument("--seeds", type=int, default=10, help="learning runs in lockstep (full size: 10 per core)")
     parser.add_argument("--updates", type=int, default=2, help="updates per timed training run")
-    parser.add_argument("--rounds", type=int, default=9, help="interleaved rounds of the ratio")
+    parser.add_argument("--rounds", type=int, default=15, help="interleaved rounds of the ratio")
     parser.add_argument("--no-growth", action="store_true", help="skip the growth table")
     parser.add_argument("--overrides", nargs="*", default=[])
     args = parser.parse_args(argv)
