@@ -258,6 +258,17 @@ def discrete_lqr(params: CartPoleParams, q, r: float):
 def state_feedback_episodes(plant: CartPole, K, starts, horizon: int):
     """Noise-free episodes of u = -K s (full state) from each start row.
 
+    Parameters
+    ----------
+    plant : CartPole
+    K : array_like, shape (4,), (1, 4) or (N, 4)
+        One gain for every start, or (N > 1) one gain row per start row. The shared gain's
+        control is ``-(state @ K.T)``, a row's ``-einsum("ij,ij->i", state, K)``: the same
+        products, summed by different code, so equal to round-off.
+    starts : array_like, shape (N, 2) or (N, 4)
+        Rows (x, angle) or (x, angle, x_dot, angle_dot).
+    horizon : int
+
     Returns
     -------
     returns : ndarray, shape (N,)
@@ -270,12 +281,20 @@ def state_feedback_episodes(plant: CartPole, K, starts, horizon: int):
     n = starts.shape[0]
     batch = plant.batch(n)
     batch.reset(starts)
-    K = np.asarray(K, dtype=float).reshape(1, 4)
+    K = np.asarray(K, dtype=float)
+    per_row = n > 1 and K.shape == (n, 4)
+    if per_row:
+        K = np.ascontiguousarray(K)
+    elif K.size == 4:
+        K = K.reshape(1, 4)
+    else:
+        raise ValueError(f"K must be (4,), (1, 4) or ({n}, 4) (one row per start), got shape {K.shape}")
     total = np.zeros(n)
     active = np.ones(n, dtype=bool)
     final = np.zeros((n, 4))
     for t in range(horizon):
-        u = -(batch.state() @ K.T)[:, 0]
+        # per row: row i's gain on row i's state, not the (N, N) matrix of every gain on every state
+        u = -np.einsum("ij,ij->i", batch.state(), K) if per_row else -(batch.state() @ K.T)[:, 0]
         batch.apply(np.where(active, u, 0.0))
         out = batch.outcome()
         total += np.where(active, out.reward, -1.0)
