@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test repro smoke bench params diff clean sweep timings
+.PHONY: all setup test repro smoke bench params diff clean studies timings
 
 all: test
 
@@ -53,8 +53,12 @@ bench: setup  ## training loop vs bare MuJoCo stepping: interleaved CPU-time rat
 clean:
 	rm -rf $(VENV) $(VENV)-tools outputs multirun logs
 
-sweep: setup  ## rerun the regulariser sweep (about 8 min) and rewrite reports/sweeps/regulariser/
-	rm -rf multirun/sweeps/regulariser
-	$(BIN)/python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false \
-		train.runs=5 learner.updates=100
-	$(BIN)/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser --out reports/sweeps --force
+STUDIES ?= trials sigma degree estimator step regulariser
+studies: setup  ## run the studies (conf/sweep/; about 40 min on 2 cores) and rewrite reports/studies/ (commit it)
+	@failed=""; for s in $(STUDIES); do \
+	  echo "== study $$s"; \
+	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
+	    || failed="$$failed $$s"; \
+	done; \
+	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES) || exit 1; \
+	if [ -n "$$failed" ]; then echo "studies with a failed job (see their tables):$$failed"; exit 1; fi

@@ -1,14 +1,16 @@
 # @package _global_
-# z-policy degree of both sub-policies (2m - 1 parameters each; the paper: m = 10, 38 in
-# all), unregularised and alpha = 0.01: `python -m pipeline.train -m +sweep=degree`.
-# 5 x 2 = 10 jobs. Each job fits its own imitation for its degree; the trials per update
-# stay at 29 (add e.g. `cartpole.learners.reg.trials_per_update=39` to change them).
-# Every job trains the `reg` learner variant with the swept alpha.
+# Study `degree` (`make studies`; reports/studies/degree/): Degree of both z-policies; every degree imitates the same demonstration (the job refits
+# the imitation in-process). Degree 2 is a PD-like filter.
+# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# otherwise; results plotted against trials. Run alone:
+#   python -m pipeline.train -m +sweep=degree hydra/launcher=local workers=1 progress=false
 variant: reg
+cartpole:
+  train:
+    runs: 10
 hydra:
   sweep:
-    dir: multirun/sweeps/degree
+    dir: multirun/studies/degree
   sweeper:
     params:
       cartpole.policy.degrees: "[2,2],[4,4],[6,6],[10,10],[14,14]"
-      cartpole.learners.reg.alpha: 0,0.01

@@ -1,19 +1,17 @@
 # @package _global_
-# Regulariser strength x kind for the cart-pole eNAC (29 trials per update for 38
-# parameters, so F is rank-deficient): `python -m pipeline.train -m +sweep=regulariser`.
-# 5 x 4 = 20 jobs. Two groups of jobs are the same estimator by construction and
-# give identical numbers (`pipeline.aggregate` marks them in its `same_as` column):
-#   - alpha = 0 is the unregularised minimum-norm solution for every kind, and
-#     `pinv` ignores alpha, so the 4 alpha=0 jobs and the 4 pinv jobs are one learner;
-#   - with fewer trials than parameters det F = 0, so `paper` (alpha / (det F + 1))
-#     is `fixed` (alpha) at every alpha.
-# Every job trains the `reg` learner variant, whose keys are swept; besides hydra.* the
-# preset sets only `variant`. The root config installs the callback that refuses to
-# start a sweep in a directory that already holds one.
+# Study `regulariser` (`make studies`; reports/studies/regulariser/): Regulariser kind x strength. alpha = 0 is the unregularised minimum-norm solution for every kind
+# and `pinv` ignores alpha; with 29 trials for 38 parameters det F = 0, so `paper` is `fixed`
+# (alpha) at every alpha. `pipeline.aggregate` marks bit-identical jobs in its `same_as` column.
+# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# otherwise; results plotted against trials. Run alone:
+#   python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false
 variant: reg
+cartpole:
+  train:
+    runs: 10
 hydra:
   sweep:
-    dir: multirun/sweeps/regulariser
+    dir: multirun/studies/regulariser
   sweeper:
     params:
       cartpole.learners.reg.regulariser: paper,fixed,trace,pinv

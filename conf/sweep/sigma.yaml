@@ -1,12 +1,15 @@
 # @package _global_
-# Exploration standard deviation on the cart force (N), unregularised and alpha = 0.01:
-# `python -m pipeline.train -m +sweep=sigma`. 5 x 2 = 10 jobs (the default is 2 N).
-# Every job trains the `reg` learner variant with the swept alpha.
+# Study `sigma` (`make studies`; reports/studies/sigma/): Exploration noise sigma (N) of the output-mode Gaussian policy.
+# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# otherwise; results plotted against trials. Run alone:
+#   python -m pipeline.train -m +sweep=sigma hydra/launcher=local workers=1 progress=false
 variant: reg
+cartpole:
+  train:
+    runs: 10
 hydra:
   sweep:
-    dir: multirun/sweeps/sigma
+    dir: multirun/studies/sigma
   sweeper:
     params:
-      cartpole.policy.sigma: 0.5,1,2,4,8
-      cartpole.learners.reg.alpha: 0,0.01
+      cartpole.policy.sigma: 0.5,1,2,4

@@ -1,14 +1,16 @@
 # @package _global_
-# Trials per update, unregularised (alpha = 0) and the paper's learner (alpha = 0.01):
-# `python -m pipeline.train -m +sweep=trials`. 6 x 2 = 12 jobs. 38 parameters plus the
-# baseline need 39 trials for a full-rank Fisher estimate; the paper uses 29 = ceil(1.5 * 19).
-# The cost of a job grows linearly with the trials. Every job trains the `reg` learner
-# variant with the swept keys.
+# Study `trials` (`make studies`; reports/studies/trials/): Trials per update: 19 (= n, the parameters of one z-policy of degree 10), 29 (3/2 n, the
+# paper's rule), 38 (2n) and 58.
+# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# otherwise; results plotted against trials. Run alone:
+#   python -m pipeline.train -m +sweep=trials hydra/launcher=local workers=1 progress=false
 variant: reg
+cartpole:
+  train:
+    runs: 10
 hydra:
   sweep:
-    dir: multirun/sweeps/trials
+    dir: multirun/studies/trials
   sweeper:
     params:
-      cartpole.learners.reg.trials_per_update: 10,20,29,39,58,77
-      cartpole.learners.reg.alpha: 0,0.01
+      cartpole.learners.reg.trials_per_update: 19,29,38,58
