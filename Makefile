@@ -60,5 +60,14 @@ studies: setup  ## run the studies (conf/sweep/; about 40 min on 2 cores) and re
 	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
 	    || failed="$$failed $$s"; \
 	done; \
-	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES) || exit 1; \
+	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES); \
+	[ $$? -le 3 ] || exit 1; \
+	echo "== the best setting at the paper's full size (20 runs x 200 updates)"; \
+	best=$$($(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES) --pick-best) \
+	  || exit 1; \
+	$(BIN)/python -m pipeline.train -m $$best cartpole.train.runs=20 hydra.sweep.dir=multirun/studies/best \
+	  workers=2 progress=false resume=true || failed="$$failed best"; \
+	$(BIN)/dvc repro train@cartpole-reg train@cartpole-unreg || exit 1; \
+	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies best --beside data/cartpole/train; \
+	[ $$? -le 3 ] || exit 1; \
 	if [ -n "$$failed" ]; then echo "studies with a failed job (see their tables):$$failed"; exit 1; fi

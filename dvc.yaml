@@ -194,6 +194,30 @@ stages:
       - reports/metrics/analysis.json:
           cache: false
 
+  references:
+    # the LQR anchor, the best static full-state gain and the learned runs: return, generalisation, robustness
+    cmd: ${python} -m pipeline.references ${app} exp=cartpole variant=reg in_dir=data/cartpole out_dir=reports
+    deps:
+      - data/cartpole/train/reg
+      - data/cartpole/generalise.json
+      - pipeline/references.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
+      - zpolicy
+    params:
+      - seed
+      - cartpole.plant
+      - cartpole.policy
+      - cartpole.train.start
+      - cartpole.anchor
+      - cartpole.generalise
+      - cartpole.references
+    metrics:
+      - reports/metrics/references.json:
+          cache: false
+
   fig3:
     # Figure 3 and the cart-pole metrics
     cmd: ${python} -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
@@ -258,6 +282,7 @@ stages:
       - reports/metrics/cartpole.json
       - reports/metrics/robot.json
       - reports/metrics/analysis.json
+      - reports/metrics/references.json
       - reports/figures/analysis_spectral_radius.png
       - reports/figures/analysis_poles.png
       - reports/figures/analysis_bode.png
@@ -265,9 +290,9 @@ stages:
       - reports/figures/fig3.png
       - reports/figures/fig4.png
       - reports/figures/fig5.png
-      - reports/sweeps/regulariser/table.csv
-      - reports/sweeps/regulariser/table.md
-      - reports/sweeps/regulariser/figure.png
+      - reports/studies           # committed by `make studies`, never run by dvc repro
+      - pipeline/sweeps/study.py
+      - pipeline/stats.py
       - pipeline/report.py
       - pipeline/app.py
       - pipeline/config.py

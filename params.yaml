@@ -88,6 +88,15 @@ cartpole:
     - 1.0
     r: 0.1
     horizon: 500
+  references:
+    gain_scale: 3.0
+    maxiter: 60
+    popsize: 15
+    perturbations:
+    - 0.01
+    - 0.05
+    draws: 200
+    horizon: 500
   generalise:
     positions:
       low: -1.0

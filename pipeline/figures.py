@@ -16,10 +16,12 @@ def pyplot():
 
 
 def fig3(frame, learners: dict, anchor: float, imitation: float, horizon: int, trials_per_update: int):
-    """Figure 3: evaluation reward per update, mean +- std over runs, worst run dotted.
+    """Figure 3: evaluation reward per update, mean +- std over runs (the paper's), the 95% bootstrap
+    band of the mean (darker), worst run dotted.
 
-    ``frame`` has ``update`` and per learner ``<name>_mean``, ``_std``, ``_min``;
-    ``learners`` maps each name to ``(label, runs, colour)``.
+    ``frame`` has ``update`` and per learner ``<name>_mean``, ``_std``, ``_min`` and, when there
+    are at least two runs, ``_ci_low`` and ``_ci_high``; ``learners`` maps each name to
+    ``(label, runs, colour)``.
     """
     plt = pyplot()
     updates = frame["update"]
@@ -27,14 +29,17 @@ def fig3(frame, learners: dict, anchor: float, imitation: float, horizon: int, t
     for name, (label, runs, colour) in learners.items():
         m, s = frame[f"{name}_mean"], frame[f"{name}_std"]
         ax.plot(updates, m, color=colour, label=f"{label}: mean of {runs} runs")
-        ax.fill_between(updates, m - s, m + s, color=colour, alpha=0.18, linewidth=0)
+        ax.fill_between(updates, m - s, m + s, color=colour, alpha=0.12, linewidth=0)
+        if f"{name}_ci_low" in frame:
+            ax.fill_between(updates, frame[f"{name}_ci_low"], frame[f"{name}_ci_high"], color=colour, alpha=0.3,
+                            linewidth=0)
         ax.plot(updates, frame[f"{name}_min"], color=colour, linestyle=":", linewidth=0.8, label=f"{name}: worst run")
     ax.axhline(anchor, color="k", linestyle="--", linewidth=1, label="full-state LQR (anchor)")
     ax.axhline(imitation, color="tab:green", linestyle="-.", linewidth=1, label="imitation")
     ax.set_xlabel("parameter update")
     ax.set_ylabel("reward (noise-free episode, eq. 67)")
     ax.set_ylim(-horizon * 1.02, 0)
-    ax.set_title(f"Cart-pole: {trials_per_update} trials per update, mean +- std")
+    ax.set_title(f"Cart-pole: {trials_per_update} trials per update, mean +- std (light), 95% CI of the mean (dark)")
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig

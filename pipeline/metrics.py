@@ -125,3 +125,46 @@ def mean_over_taken(values, method) -> float:
     if taken.all():
         return float(values.mean()) if values.size else 0.0
     return float(values[taken].mean()) if taken.any() else 0.0
+
+
+THRESHOLD = -62.0  # the paper's best single cart-pole run (Fig. 3): "trials to reach" counts to it
+PAPER_TRIALS = {"paper": 5800, "riedmiller": 5050}  # trials the paper and Riedmiller et al. needed
+
+
+def summary_metrics(prefix: str, values) -> dict:
+    """``<prefix>_mean``, ``_ci_low``, ``_ci_high`` (95% bootstrap), ``_median``, ``_iqm`` of values."""
+    from pipeline.stats import summary
+
+    s = summary(values)
+    return {f"{prefix}_{k}": s[k] for k in ("mean", "ci_low", "ci_high", "median", "iqm")}
+
+
+def learner_statistics(eval_reward, horizon: int, trials_per_update: int) -> dict:
+    """Statistics of one learner's runs for the metrics files (every value a finite number).
+
+    Final reward: mean with its 95% bootstrap interval, median and IQM; collapsed runs as a fraction
+    with a Wilson interval; per run the trials to first reach :data:`THRESHOLD` (median, min, max
+    over the runs that reach it; ``runs_reaching_threshold`` says how many, and the three keys are
+    absent when none does) and to stay within 10% of the final reward.
+    """
+    from pipeline.stats import efficiency, wilson
+
+    ev = _as_runs_by_updates(eval_reward)
+    n_collapsed = int(collapsed(ev, horizon).sum())
+    frac = wilson(n_collapsed, ev.shape[0])
+    out = {**summary_metrics("final", ev[:, -1]),
+           "collapse_fraction": frac["fraction"], "collapse_ci_low": frac["ci_low"], "collapse_ci_high": frac["ci_high"]}
+    eff = efficiency(ev, THRESHOLD, trials_per_update)
+    out["runs_reaching_threshold"] = eff["reach"]["n_reached"]
+    if eff["reach"]["n_reached"]:
+        out.update({f"trials_to_reach_{k}": eff["reach"][k] for k in ("median", "min", "max")})
+    out.update({f"trials_to_settle_{k}": eff["settle"][k] for k in ("median", "min", "max")})
+    return out
+
+
+def comparison(a, b) -> dict:
+    """Mann-Whitney U test of final rewards a against b: U, two-sided p, P(a > b) and rank-biserial r."""
+    from pipeline.stats import mann_whitney
+
+    m = mann_whitney(a, b)
+    return {k: m[k] for k in ("u", "p_value", "effect_size", "rank_biserial", "n_a", "n_b")}

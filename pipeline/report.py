@@ -1,7 +1,7 @@
 """Stage `report`: ``REPORT.md``, the paper's numbers beside ours, from the pipeline's outputs.
 
-Reads from ``in_dir`` (``reports/``) the metrics, figures and the regulariser sweep's
-table; nothing is typed in except the paper's own numbers, which are quoted as such.
+Reads from ``in_dir`` (``reports/``) the metrics, figures and the committed studies
+(``studies/<name>/study.json``); nothing is typed in except the paper's own numbers, which are quoted as such.
 The report holds nothing that changes between runs of the same commit (no wall times,
 dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for byte.
 """
@@ -9,6 +9,7 @@ dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for b
 from __future__ import annotations
 
 import importlib.metadata as md
+import json
 import logging
 import sys
 
@@ -32,44 +33,138 @@ def _fmt(x, digits=1) -> str:
     return f"{x:.{digits}f}"
 
 
-def sweep_conclusion(frame) -> list:
-    """One line per regulariser: where it kept every run from collapsing, and its best setting."""
-    lines = []
-    ok = frame[frame["status"] == "ok"]
-    for kind, group in ok.groupby("learner.regulariser", sort=False):
-        group = group.sort_values("learner.alpha")
-        stable = group[group["collapsed"] == 0]
-        best = group.loc[group["final_mean"].idxmax()]
-        alphas = ", ".join(f"{a:g}" for a in stable["learner.alpha"])
-        where = f"no run collapsed at alpha in {{{alphas}}}" if alphas else "runs collapsed at every alpha"
-        lines.append(f"- `{kind}`: {where}; best final reward "
-                     f"{best['final_mean']:.1f} +- {best['final_std']:.1f} at alpha = {best['learner.alpha']:g} "
-                     f"({int(best['collapsed'])} of {int(best['runs'])} runs collapsed).")
-    unreg = ok[ok["learner.alpha"] == 0]
-    if len(unreg):
-        row = unreg.iloc[0]
-        lines.append(f"- Unregularised (alpha = 0): {row['final_mean']:.1f} +- {row['final_std']:.1f}, "
-                     f"{int(row['collapsed'])} of {int(row['runs'])} runs collapsed.")
-    missing = frame[frame["status"] != "ok"]
-    if len(missing):
-        lines.append(f"- {len(missing)} job(s) did not finish: {', '.join(map(str, missing['job']))}.")
-    return lines
+STUDIES = {  # name -> the question it answers (reports/studies/<name>/, `make studies`)
+    "trials": "How many trials per update does the regularised eNAC need (19 = n, 29 = 3/2 n, 38, 58)?",
+    "sigma": "How much exploration noise (sigma 0.5, 1, 2, 4 N)?",
+    "degree": "Which z-policy degree (2, 4, 6, 10, 14), each imitating the same demonstration?",
+    "estimator": "eNAC with a constant or a time-variant baseline, or REINFORCE, each at its best of three rates?",
+    "step": "A fixed learning rate or the KL-normalised step, at three sizes each?",
+    "regulariser": "Which regulariser kind and strength?",
+}
 
 
-def sweep_section(sweep) -> list:
-    table, csv = sweep / "table.md", sweep / "table.csv"
-    if not (table.exists() and csv.exists()):
-        return ["Not run yet: see README, \"Parameter sweeps\" (`make sweep`).", ""]
-    import pandas as pd
+def best_section(root) -> list:
+    """The studies' best setting rerun at the paper's full size, beside the paper's learners."""
+    path = root / "best" / "study.json"
+    if not path.exists():
+        return ["Not run yet (`make studies` picks the best setting and reruns it at 20 runs).", ""]
+    from pipeline.stats import format_ci
 
-    text = table.read_text()
-    summary = text.split("\n## Jobs")[0].strip()
-    summary = summary.replace("# Sweep `regulariser`", "").strip()
-    out = [summary, "", "Conclusion, computed from `reports/sweeps/regulariser/table.csv`:", ""]
-    out += sweep_conclusion(pd.read_csv(csv)) + [""]
-    for png in sorted(sweep.glob("*.png")):
-        out += [f"![{png.stem}](sweeps/regulariser/{png.name})", ""]
-    out += ["The per-job table: [reports/sweeps/regulariser/table.md](sweeps/regulariser/table.md).", ""]
+    summary = json.loads(path.read_text())
+    entry = next(e for e in summary["jobs"] if e["stats"] is not None)
+    s, gen = entry["stats"], entry["stats"]["generalisation"]
+    reach = s["efficiency"]["reach"]
+    out = ["The setting that learns best over the studies (ranked: every run solves every generalisation start, "
+           "then the highest mean final reward, then the fewest median trials to reach -62), rerun at the "
+           "paper's full size:", "",
+           f"- `{entry['label']}`: final reward {format_ci(s['final'])} (mean [95% bootstrap CI], {s['runs']} runs), "
+           f"median {s['final']['median']:.1f}, worst {min(s['final_per_run']):.0f}; {s['collapsed']['k']} runs "
+           f"collapsed; {gen['runs_all_starts']} of {s['runs']} runs solve all {gen['starts']} starts; "
+           f"{reach['n_reached']} runs reach -62"
+           + (f", after a median of {reach['median']:.0f} trials." if reach["median"] is not None else ".")]
+    side = summary.get("beside_paper") or {}
+    fresh = side.get("fresh_runs")
+    if fresh:
+        out.append(f"- The setting was chosen on runs 0-{side['selection_runs'] - 1}; the {fresh['n']} fresh runs "
+                   f"alone: {format_ci(fresh)}.")
+    for label, t in side.items():
+        if isinstance(t, dict) and "p_value" in t:
+            out.append(f"- Against the {label} learner (Mann-Whitney U, final rewards): p = {t['p_value']:.3g}, "
+                       f"P(best setting ends above) = {t['effect_size']:.2f}.")
+    out += ["", "![Fig. 3 companion](studies/best/fig3_companion.png)", "",
+            "Fig. 3 companion: the best setting (green) beside the paper's regularised (blue) and unregularised "
+            "(red) learners; mean +- std (light) and the 95% bootstrap interval of the mean (dark).", ""]
+    return out
+
+
+def studies_section(root) -> list:
+    """Per study: its question, the computed headline from ``study.json``, its figure and table."""
+    from pipeline.sweeps.study import sentences
+
+    out = ["Each study is a Hydra sweep at the paper's length (10 runs x 200 updates, the paper's regularised "
+           "learner otherwise), run by `make studies` and committed under `reports/studies/`; `dvc repro` reads "
+           "the committed results. Intervals are 95% bootstrap intervals of the mean over runs; collapse "
+           "fractions have Wilson intervals.", ""]
+    for name, question in STUDIES.items():
+        path = root / name / "study.json"
+        out += [f"### Study `{name}`", "", question, ""]
+        if not path.exists():
+            out += ["Not run yet (`make studies`).", ""]
+            continue
+        summary = json.loads(path.read_text())
+        out += sentences(summary) + ["", f"![study {name}](studies/{name}/figure.png)", "",
+                                     f"Every job: [studies/{name}/table.md](studies/{name}/table.md).", ""]
+    return out
+
+
+def _ci(st: dict, prefix: str, digits: int = 1) -> str:
+    return (f"{st[prefix + '_mean']:.{digits}f} [{st[prefix + '_ci_low']:.{digits}f}, "
+            f"{st[prefix + '_ci_high']:.{digits}f}]")
+
+
+def statistics_section(cp: dict, rb: dict) -> list:
+    """Final rewards with intervals, collapse with Wilson intervals, trials to -62, and the U test."""
+    learners = [(name, cp[name]["statistics"], cp[name]) for name in ("regularised", "unregularised") if name in cp]
+    head = "| | " + " | ".join(n for n, _, _ in learners) + " |"
+    rows = [head, "|---" * (len(learners) + 1) + "|"]
+
+    def row(label, cell):
+        rows.append(f"| {label} | " + " | ".join(cell(st, m) for _, st, m in learners) + " |")
+
+    row("final reward, mean [95% bootstrap CI]", lambda st, m: _ci(st, "final"))
+    row("final reward, median / IQM", lambda st, m: f"{st['final_median']:.1f} / {st['final_iqm']:.1f}")
+    row("collapsed runs [Wilson 95%]", lambda st, m: (f"{m['runs_collapsed']}/{cp['runs']} "
+                                                      f"[{st['collapse_ci_low']:.2f}, {st['collapse_ci_high']:.2f}]"))
+    row("runs reaching -62 (the paper's best run)", lambda st, m: f"{st['runs_reaching_threshold']}/{cp['runs']}")
+    row("trials to reach -62, median (min-max)",
+        lambda st, m: (f"{st['trials_to_reach_median']:.0f} ({st['trials_to_reach_min']}-{st['trials_to_reach_max']})"
+                       if st["runs_reaching_threshold"] else "never"))
+    row("trials until within 10% of the final reward, median (min-max)",
+        lambda st, m: f"{st['trials_to_settle_median']:.0f} ({st['trials_to_settle_min']}-{st['trials_to_settle_max']})")
+    out = ["Every learner's runs, from the final noise-free evaluation after the last update; trials count "
+           "updates x trials per update (the evaluation episodes not included, as in the paper's 5800).", ""]
+    out += rows + [""]
+    from pipeline.metrics import PAPER_TRIALS
+
+    out += [f"For comparison: the paper's learner used {PAPER_TRIALS['paper']} trials (29 x 200) and Riedmiller "
+            f"et al. {PAPER_TRIALS['riedmiller']}.", ""]
+    test = cp.get("reg_vs_unreg")
+    if test:
+        out += [f"Regularised against unregularised final rewards (Mann-Whitney U, two-sided): U = {test['u']:.1f}, "
+                f"p = {test['p_value']:.3g}; the probability that a regularised run ends above an unregularised one "
+                f"is {test['effect_size']:.2f} (rank-biserial r = {test['rank_biserial']:.2f}; "
+                f"{test['n_a']} and {test['n_b']} runs).", ""]
+    st = rb.get("statistics")
+    if st:
+        out += [f"Robot ({rb['seeds']} seeds): final trial reward {_ci(st, 'reward_final')} (mean [95% bootstrap CI]), "
+                f"median {st['reward_final_median']:.1f}; interception time {_ci(st, 'intercept_time_final_s', 2)} s "
+                f"(per seed the mean over its {rb['eval_trials_per_seed']} evaluation trials).", ""]
+    return out
+
+
+def references_section(ref: dict) -> list:
+    """The learned runs beside the LQR anchor and the best static full-state gain: return, starts, robustness."""
+    sizes = [k for k in ref["lqr"] if k.startswith("perturbed_")]
+    head = ["controller", "return from the training start", f"starts solved (of {ref['starts']})"]
+    head += [f"{k[len('perturbed_'):].replace('pct', '%')} errors: median return, failed" for k in sizes]
+    rows = ["| " + " | ".join(head) + " |", "|---" * len(head) + "|"]
+    entries = [("full-state LQR (anchor)", ref["lqr"]), ("best static full-state gain", ref["static_gain"])]
+    entries += [(f"learned, {name} run (run {e['run']})", e) for name, e in ref["learned"].items()]
+    for label, e in entries:
+        cells = [label, f"{e['return']:.0f}", str(e["generalisation_successes"])]
+        cells += [f"{e[k]['median_return']:.1f}, {100 * e[k]['failure_fraction']:.1f}%" for k in sizes]
+        rows.append("| " + " | ".join(cells) + " |")
+    sg, behind = ref["static_gain"], ref["steps_behind_static_gain"]
+    out = [f"Returns are noise-free {ref['horizon']}-step episodes from the training start (reward units are steps "
+           "outside the target). The static gain u = -K s sees the whole state (velocities too) and was searched by "
+           f"differential evolution on this return ({sg['generations']} generations, {sg['evaluations']} episodes; "
+           "K = (" + ", ".join(f"{k:.1f}" for k in sg["gains"]) + ")). Errors: every gain, or every z-policy "
+           "parameter, times (1 + rel z) with z ~ N(0, 1).", ""]
+    out += rows + [""]
+    out += [f"The learned runs trail the best static gain by {behind['best']:.0f} (best), {behind['median']:.0f} "
+            f"(median) and {behind['worst']:.0f} (worst run) steps from the training start, and the LQR anchor by "
+            f"{ref['steps_behind_lqr']['best']:.0f}, {ref['steps_behind_lqr']['median']:.0f} and "
+            f"{ref['steps_behind_lqr']['worst']:.0f}.", ""]
     return out
 
 
@@ -208,15 +303,19 @@ def build(inputs: Folder, params: dict) -> str:
             f"(the paper's \"three gradients\"). With {rb['trials_per_update']} trials for 7 parameters F has full "
             f"rank and the paper's lam = alpha / (det F + 1) is {rb['mean_lam']:.2g} on average: the robot's "
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
-    out += ["", "## Figures", "",
+    out += ["", "## Statistics", ""] + statistics_section(cp, rb)
+    out += ["## References for the learned reward", ""] + references_section(inputs.json("metrics/references.json"))
+    out += ["## Figures", "",
             "![Figure 3](figures/fig3.png)", "",
-            "Figure 3: evaluation reward against parameter update, mean +- std over the runs, with the worst run dotted.",
+            "Figure 3: evaluation reward against parameter update, mean +- std over the runs (light band, the paper's), "
+            "the 95% bootstrap interval of the mean (dark band), the worst run dotted.",
             "", "![Figure 4](figures/fig4.png)", "",
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
     out += ["## Control analysis", ""] + analysis_section(inputs.json("metrics/analysis.json"))
-    out += ["## Regulariser sweep", ""] + sweep_section(inputs.root / "sweeps" / "regulariser")
+    out += ["## Studies", ""] + studies_section(inputs.root / "studies")
+    out += ["## Beyond the paper's settings", ""] + best_section(inputs.root / "studies")
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "
             "logs its own, and `make timings` tabulates the last run's from `logs/timings/`.", ""]
     out += ["## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",

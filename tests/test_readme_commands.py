@@ -97,8 +97,9 @@ def test_the_readme_commands_are_found():
                      ".venv/bin/python -m pipeline.compose profile=smoke",
                      ".venv/bin/python -m pipeline.compose --validate",
                      ".venv/bin/python -m pipeline.train learner.alpha=abc",
-                     ".venv/bin/python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser "
-                     "--out reports/sweeps"):
+                     ".venv/bin/python -m pipeline.aggregate multirun/studies/regulariser --name regulariser "
+                     "--out outputs/sweeps",
+                     ".venv/bin/python -m pipeline.study multirun/studies --out reports/studies --studies sigma"):
         assert expected in cmds, f"{expected!r} not found among the README's commands: {cmds}"
     # every `.venv/bin/...` the README mentions is one of them
     mentioned = set(VENV_COMMAND.findall(README.read_text()))

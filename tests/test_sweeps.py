@@ -366,11 +366,12 @@ def test_short_names_strip_the_experiment_and_the_variant(key, short):
 PRESETS = {
     "regulariser": ({"cartpole.learners.reg.regulariser": "paper,fixed,trace,pinv",
                      "cartpole.learners.reg.alpha": "0,1e-4,1e-3,1e-2,1e-1"}, 20),
-    "trials": ({"cartpole.learners.reg.trials_per_update": "10,20,29,39,58,77",
-                "cartpole.learners.reg.alpha": "0,0.01"}, 12),
-    "sigma": ({"cartpole.policy.sigma": "0.5,1,2,4,8", "cartpole.learners.reg.alpha": "0,0.01"}, 10),
-    "degree": ({"cartpole.policy.degrees": "[2,2],[4,4],[6,6],[10,10],[14,14]",
-                "cartpole.learners.reg.alpha": "0,0.01"}, 10),
+    "trials": ({"cartpole.learners.reg.trials_per_update": "19,29,38,58"}, 4),
+    "sigma": ({"cartpole.policy.sigma": "0.5,1,2,4"}, 4),
+    "degree": ({"cartpole.policy.degrees": "[2,2],[4,4],[6,6],[10,10],[14,14]"}, 5),
+    "estimator": ({"+arm": "enac-0.0025,enac-0.005,enac-0.01,enac_tv-0.4,enac_tv-0.8,enac_tv-1.6,"
+                           "reinforce-0.0009,reinforce-0.0018,reinforce-0.0036"}, 9),
+    "step": ({"+arm": "enac-0.0025,enac-0.005,enac-0.01,kl-0.018,kl-0.07,kl-0.28"}, 6),
 }
 
 
@@ -380,10 +381,11 @@ def test_preset_file_sweeps_the_reg_learner_and_inherits_the_callback(name):
     text = (CONF / "sweep" / f"{name}.yaml").read_text()
     preset = yaml.safe_load(text)
     assert text.startswith("# @package _global_\n")
-    assert preset["variant"] == "reg" and set(preset) == {"variant", "hydra"}
+    assert preset["variant"] == "reg" and set(preset) == {"variant", "cartpole", "hydra"}
+    assert preset["cartpole"] == {"train": {"runs": 10}}  # the studies' size; updates are the paper's 200
     assert "callbacks" not in preset["hydra"]   # conf/config.yaml installs it once
     assert {k: str(v) for k, v in preset["hydra"]["sweeper"]["params"].items()} == params
-    assert preset["hydra"]["sweep"]["dir"] == f"multirun/sweeps/{name}"
+    assert preset["hydra"]["sweep"]["dir"] == f"multirun/studies/{name}"
     assert len(expand_sweep([f"{k}={v}" for k, v in params.items()])) == n_jobs
     assert f"{n_jobs} jobs" in text
 
@@ -400,15 +402,17 @@ def test_preset_composes_with_the_root_sweep_settings(name):
     params, _ = PRESETS[name]
     cfg = hydra_composed(f"+sweep={name}")
     assert dict(cfg.hydra.sweeper.params) == params
-    assert cfg.hydra.sweep.dir == f"multirun/sweeps/{name}"
+    assert cfg.hydra.sweep.dir == f"multirun/studies/{name}"
     # one directory per job number: the jobs of a sweep never collide
     assert OmegaConf.to_container(cfg.hydra.sweep)["subdir"] == "${hydra.job.num}"
     # the presets set no callback: they inherit the root config's
     assert cfg.hydra.callbacks and OmegaConf.to_container(cfg.hydra.callbacks) == _root_callbacks()
-    # the preset changes no job config key but the variant
+    # the preset changes no job config key but the variant and the number of runs
     job, plain = OmegaConf.to_container(cfg), OmegaConf.to_container(hydra_composed())
     job.pop("hydra"), plain.pop("hydra")
-    assert job["variant"] == "reg" and {**job, "variant": plain["variant"]} == plain
+    assert job["variant"] == "reg" and job["cartpole"]["train"]["runs"] == 10
+    job["cartpole"]["train"]["runs"] = plain["cartpole"]["train"]["runs"]
+    assert {**job, "variant": plain["variant"]} == plain
 
 
 def test_main_composition_needs_no_sweep():
@@ -430,4 +434,4 @@ def test_slurm_launcher_composes():
     launcher = cfg.hydra.launcher
     assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
     assert launcher.partition == "cpu" and launcher.cpus_per_task == 2 and launcher.timeout_min > 0
-    assert launcher.submitit_folder == "multirun/sweeps/regulariser/.submitit/%j"
+    assert launcher.submitit_folder == "multirun/studies/regulariser/.submitit/%j"

@@ -28,6 +28,13 @@ anchor:
   q: [1000.0, 1000.0, 1.0, 1.0]
   r: 0.1
   horizon: 500                # steps of its episode from the training start
+references:                   # stage references: what the learned reward is measured against
+  gain_scale: 3.0             # best static full-state gain: each gain searched between 0 and 3x the LQR gain's
+  maxiter: 60                 # differential-evolution generations (scipy.optimize.differential_evolution)
+  popsize: 15                 # scipy's popsize: 15 x 4 = 60 gains per generation, one batched rollout each
+  perturbations: [0.01, 0.05] # relative errors: each gain (or z-policy parameter) times (1 + rel z), z ~ N(0, 1)
+  draws: 200                  # perturbed controllers per size
+  horizon: 500                # steps of every episode from the training start
 generalise:
   positions: {low: -1.0, high: 1.0, count: 11}
   angles: {low: -0.1, high: 0.1, count: 6}

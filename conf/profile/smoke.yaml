@@ -7,6 +7,7 @@ cartpole:
     unreg: {updates: 3, horizon: 250}
   imitate: {horizon: 250}
   anchor: {horizon: 250}
+  references: {maxiter: 3, popsize: 4, draws: 10, horizon: 250}
   train:
     runs: 2
   demo:

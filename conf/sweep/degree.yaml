@@ -1,7 +1,7 @@
 # @package _global_
 # Study `degree` (`make studies`; reports/studies/degree/): Degree of both z-policies; every degree imitates the same demonstration (the job refits
 # the imitation in-process). Degree 2 is a PD-like filter.
-# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# 5 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
 #   python -m pipeline.train -m +sweep=degree hydra/launcher=local workers=1 progress=false
 variant: reg

@@ -3,7 +3,7 @@
 # REINFORCE (optimal baseline, eq. 24), each at three fixed learning rates (conf/arm/: x0.5, x1,
 # x2 of the rate whose first step has the paper's eNAC step length); each arm is compared at its
 # best rate, so every estimator gets the same tuning budget.
-# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# 9 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
 #   python -m pipeline.train -m +sweep=estimator hydra/launcher=local workers=1 progress=false
 variant: reg

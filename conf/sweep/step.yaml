@@ -1,7 +1,7 @@
 # @package _global_
 # Study `step` (`make studies`; reports/studies/step/): Step rule: the fixed learning rate (0.0025, 0.005, 0.01) against the KL-normalised step the
 # robot uses (KL per trial 0.018, 0.07, 0.28: the fixed steps' KL at the first update).
-# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# 6 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
 #   python -m pipeline.train -m +sweep=step hydra/launcher=local workers=1 progress=false
 variant: reg

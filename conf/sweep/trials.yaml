@@ -1,7 +1,7 @@
 # @package _global_
 # Study `trials` (`make studies`; reports/studies/trials/): Trials per update: 19 (= n, the parameters of one z-policy of degree 10), 29 (3/2 n, the
 # paper's rule), 38 (2n) and 58.
-# 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
+# 4 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
 #   python -m pipeline.train -m +sweep=trials hydra/launcher=local workers=1 progress=false
 variant: reg

@@ -13,7 +13,7 @@ from typing import Dict, List
 import numpy as np
 import pandas as pd
 
-from pipeline import figures, metrics
+from pipeline import figures, metrics, stats
 from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
@@ -57,6 +57,27 @@ class AnchorConfig:
     def __post_init__(self):
         need(len(self.q) == 4 and finite(*self.q) and min(self.q) >= 0, "q", "4 finite weights >= 0", self.q)
         need(finite(self.r) and self.r > 0, "r", "finite and > 0", self.r)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
+class ReferencesConfig:
+    """The references a learned reward is measured against (stage ``references``)."""
+
+    gain_scale: float              # static-gain search box: each gain between 0 and gain_scale x the LQR's
+    maxiter: int                   # differential-evolution generations
+    popsize: int                   # scipy's popsize: popsize x 4 gains per generation
+    perturbations: List[float]     # relative errors: every gain (or z-policy parameter) x (1 + rel z)
+    draws: int                     # perturbed controllers per size
+    horizon: int
+
+    def __post_init__(self):
+        need(finite(self.gain_scale) and self.gain_scale > 1, "gain_scale", "finite and > 1", self.gain_scale)
+        need(self.maxiter >= 0, "maxiter", ">= 0", self.maxiter)
+        need(self.popsize >= 1, "popsize", ">= 1", self.popsize)
+        need(len(self.perturbations) >= 1 and finite(*self.perturbations) and min(self.perturbations) > 0,
+             "perturbations", "a non-empty list of finite numbers > 0", self.perturbations)
+        need(self.draws >= 1, "draws", ">= 1", self.draws)
         need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
 
 
@@ -111,6 +132,7 @@ class CartPoleConfig:
     imitate: ImitateConfig
     train: TrainConfig
     anchor: AnchorConfig
+    references: ReferencesConfig
     generalise: GeneraliseConfig
     analyse: AnalyseConfig
 
@@ -160,6 +182,63 @@ class CartPoleExperiment(Experiment):
         start = list(self.cfg.train.start) + [0.0, 0.0]
         ret = float(run_state_feedback(self.plant, K, [start], a.horizon)[0])
         return {"gain": K, "q": a.q, "r": a.r, "return": ret, "horizon": a.horizon}
+
+    def references(self, history: dict, generalised: dict, variant: str) -> dict:
+        """references.json: the LQR anchor, the best static full-state gain and the best, median and worst
+        learned run, each with its return from the training start, its generalisation successes and the
+        median return and failure fraction under random relative gain (parameter) errors."""
+        from zpolicy.plants.cartpole import state_feedback_episodes
+        from zpolicy.references import best_static_gain, gain_perturbation, parameter_perturbation
+
+        ref, a, grid = self.cfg.references, self.cfg.anchor, self.cfg.generalise
+        start = np.array(list(self.cfg.train.start) + [0.0, 0.0])
+        starts = grid.starts()
+        K_lqr, _ = discrete_lqr(self.cfg.plant, a.q, a.r)
+        K_lqr = np.asarray(K_lqr, float).ravel()
+        bounds = np.sort(np.column_stack([np.zeros(4), ref.gain_scale * K_lqr]), axis=1)
+        search = best_static_gain(self.plant, start, ref.horizon, bounds, seed=self.seed, maxiter=ref.maxiter,
+                                  popsize=ref.popsize, x0=K_lqr)
+
+        def perturbed(result) -> dict:
+            return {"median_return": float(result.median_return), "failure_fraction": float(result.failure_fraction)}
+
+        def key(rel: float) -> str:
+            return f"perturbed_{rel * 100:g}pct"
+
+        def gain_entry(K, ret) -> dict:
+            _, failed, final = state_feedback_episodes(self.plant, K, np.column_stack([starts, np.zeros_like(starts)]),
+                                                       grid.horizon)
+            success = ~failed & in_target(self.cfg.plant, final)
+            out = {"return": float(ret), "generalisation_successes": int(success.sum()), "gains": [float(k) for k in K]}
+            for rel in ref.perturbations:
+                out[key(rel)] = perturbed(gain_perturbation(self.plant, K, start, ref.horizon, rel, ref.draws,
+                                                            seed=self.seed))
+            return out
+
+        lqr_return = float(run_state_feedback(self.plant, K_lqr, [start], ref.horizon)[0])
+        result = {"horizon": ref.horizon, "starts": int(starts.shape[0]),
+                  "lqr": gain_entry(K_lqr, lqr_return),
+                  "static_gain": {**gain_entry(search.gains, search.return_), "evaluations": int(search.evaluations),
+                                  "generations": int(search.generations)}}
+        final = np.asarray(history["eval_reward"], float)[:, -1]
+        order = np.argsort(final, kind="stable")  # worst first
+        picks = {"best": int(order[-1]), "median": int(order[len(order) // 2]), "worst": int(order[0])}
+        per_run = generalised["variants"][variant]["successes_per_run"]
+        learned = {}
+        for name, run_index in picks.items():
+            theta = np.asarray(history["theta"][run_index, -1], float)
+            entry = {"run": run_index, "return": float(final[run_index]),
+                     "generalisation_successes": int(per_run[run_index])}
+            for rel in ref.perturbations:
+                entry[key(rel)] = perturbed(parameter_perturbation(self.plant, self.controller, theta, start,
+                                                                   ref.horizon, rel, ref.draws, seed=self.seed))
+            learned[name] = entry
+        result["learned"] = learned
+        # steps (reward units) by which the learned runs trail the references from the training start
+        result["steps_behind_static_gain"] = {n: result["static_gain"]["return"] - e["return"]
+                                              for n, e in learned.items()}
+        result["steps_behind_lqr"] = {n: lqr_return - e["return"] for n, e in learned.items()}
+        return result
 
     def generalise(self, thetas: np.ndarray, grid: GeneraliseConfig | None = None) -> dict:
         """Every theta row (runs, d) from every start of ``grid`` (default ``generalise``).
@@ -233,6 +312,9 @@ class CartPoleExperiment(Experiment):
             table[f"{v}_std"] = h["eval_reward"].std(axis=0)
             table[f"{v}_min"] = h["eval_reward"].min(axis=0)
             table[f"{v}_trial_mean"] = h["trial_reward"].mean(axis=0)
+            if h["eval_reward"].shape[0] >= 2:  # 95% bootstrap band of the mean over runs
+                band = stats.curve_band(h["eval_reward"])
+                table[f"{v}_ci_low"], table[f"{v}_ci_high"] = band["low"], band["high"]
         table["lqr_anchor"] = np.full(updates.size, anchor["return"])
         frame = pd.DataFrame(table)
         out.write_csv("plots/fig3.csv", frame)
@@ -248,14 +330,18 @@ class CartPoleExperiment(Experiment):
                   "demo_reward": demo["return"], "imitation_reward": initial["imitated_return"],
                   "lqr_anchor_reward": anchor["return"]}
         for v in names:
-            result[NAMES.get(v, v)] = learner_metrics(hist[v], gen["variants"].get(v), self.cfg.learners[v].horizon,
-                                                      gen["starts"])
+            cfg = self.cfg.learners[v]
+            result[NAMES.get(v, v)] = learner_metrics(hist[v], gen["variants"].get(v), cfg.horizon,
+                                                      cfg.trials_per_update, gen["starts"])
         result["alpha"] = alphas
+        if "reg" in hist and "unreg" in hist:  # the paper's comparison, on the final rewards
+            result["reg_vs_unreg"] = metrics.comparison(hist["reg"]["eval_reward"][:, -1],
+                                                        hist["unreg"]["eval_reward"][:, -1])
         out.write_json("metrics/cartpole.json", result)
         return result
 
 
-def learner_metrics(h: dict, gen: dict | None, horizon: int, starts=None) -> dict:
+def learner_metrics(h: dict, gen: dict | None, horizon: int, trials_per_update: int, starts=None) -> dict:
     """One learner's outcome over its runs (history.npz) and its generalisation test."""
     ev, tr = h["eval_reward"], h["trial_reward"]
     drops = ev[:, :-1] - ev[:, 1:]
@@ -283,6 +369,7 @@ def learner_metrics(h: dict, gen: dict | None, horizon: int, starts=None) -> dic
         "max_rank": int(h["rank"].max()) if h["rank"].size else 0,
         "guard_events": int((h["guard"] > 0).sum()),
         **metrics.learning_faults(h),
+        "statistics": metrics.learner_statistics(ev, horizon, trials_per_update),
     }
     if gen is not None:
         out["generalisation_successes"] = int(gen["successes"])

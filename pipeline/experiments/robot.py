@@ -171,6 +171,11 @@ class RobotExperiment(Experiment):
             "line_search_rollouts_per_update": search,
             **metrics.learning_faults(h),
         }
+        # over seeds: the final trial reward, and each seed's mean interception time over its evaluation trials
+        times = np.asarray(ev["final"]["capture_time_s"], float)
+        per_seed = np.array([np.nanmean(row) if np.any(np.isfinite(row)) else episode_s for row in times])
+        result["statistics"] = {**metrics.summary_metrics("reward_final", trial_reward[:, -1]),
+                                **metrics.summary_metrics("intercept_time_final_s", per_seed)}
         out.write_json("metrics/robot.json", result)
         return result
 
