@@ -42,21 +42,39 @@ def setting_label(job: Job, swept: list[str]) -> str:
 
 
 def generalisation(job: Job) -> dict | None:
-    """Successes of every run's final policy from the job's generalisation grid (None: cannot tell)."""
+    """Successes of every run's final policy from the job's generalisation grid (None: cannot tell).
+
+    The job's experiment is rebuilt by composing today's ``conf/`` with the job's overrides (so a
+    job of a study that predates a new config key still loads), and used only if the sections the
+    test depends on (plant, policy, generalise) equal those the job recorded in
+    ``.hydra/config.yaml``; otherwise the job's note says so and the test is not run.
+    """
+    from hydra import compose, initialize_config_dir
+
     from pipeline import experiments
-    from pipeline.app import load
+    from pipeline.app import CONF, load
 
     config = None if job.dir is None else job.dir / ".hydra" / "config.yaml"
     if config is None or not config.exists() or not job.history or "theta" not in job.history:
         return None
-    run, sections = load(OmegaConf.load(config))
+    recorded = OmegaConf.to_container(OmegaConf.load(config))
+    overrides = [o for o in job.overrides or [] if not o.startswith("hydra")]
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=overrides)
+    run, sections = load(cfg)
+    composed = OmegaConf.to_container(cfg)[run.exp]
+    changed = [k for k in ("plant", "policy", "generalise") if composed.get(k) != recorded.get(run.exp, {}).get(k)]
+    if changed:
+        job.note = "; ".join(filter(None, [job.note, f"generalisation not tested: {run.exp}.{changed[0]} differs "
+                                                      "from the job's recorded config"]))
+        return None
     exp = experiments.get(run.exp)(sections[run.exp], run.seed)
     if not hasattr(exp, "generalise"):
         return None
     gen = exp.generalise(np.asarray(job.history["theta"][:, -1], dtype=float))
-    per_run = [int(s) for s in gen["successes_per_run"]]
+    per_run = [int(v) for v in gen["successes_per_run"]]
     n_starts = int(gen["attempts"]) // max(len(per_run), 1)
-    return {"starts": n_starts, "per_run": per_run, "runs_all_starts": sum(s == n_starts for s in per_run),
+    return {"starts": n_starts, "per_run": per_run, "runs_all_starts": sum(v == n_starts for v in per_run),
             "successes": int(gen["successes"]), "attempts": int(gen["attempts"])}
 
 

@@ -88,6 +88,15 @@ cartpole:
     - 1.0
     r: 0.1
     horizon: 250
+  references:
+    gain_scale: 3.0
+    maxiter: 3
+    popsize: 4
+    perturbations:
+    - 0.01
+    - 0.05
+    draws: 10
+    horizon: 250
   generalise:
     positions:
       low: -1.0
