@@ -164,7 +164,7 @@ def references_section(ref: dict) -> list:
     out += [f"The learned runs trail the best static gain by {behind['best']:.0f} (best), {behind['median']:.0f} "
             f"(median) and {behind['worst']:.0f} (worst run) steps from the training start, and the LQR anchor by "
             f"{ref['steps_behind_lqr']['best']:.0f}, {ref['steps_behind_lqr']['median']:.0f} and "
-            f"{ref['steps_behind_lqr']['worst']:.0f}.", ""]
+            f"{ref['steps_behind_lqr']['worst']:.0f} (a negative number: the learned run is ahead).", ""]
     return out
 
 

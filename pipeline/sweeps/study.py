@@ -198,6 +198,13 @@ def sentences(summary: dict) -> list[str]:
         text += (f"; {reach['n_reached']} of {s['runs']} runs reach {THRESHOLD:g}, after a median of "
                  f"{reach['median']:.0f} trials")
     out.append(text + ".")
+    top = max(by_label.values(), key=lambda e: e["stats"]["final"]["mean"])
+    if top["label"] != summary["best"]:
+        t, g = top["stats"], top["stats"]["generalisation"]
+        out.append(f"Highest mean final reward: `{top['label']}`, {stats.format_ci(t['final'])}, "
+                   f"{t['collapsed']['k']} of {t['runs']} collapsed"
+                   + (f", but only {g['runs_all_starts']} of {t['runs']} runs solve all {g['starts']} starts."
+                      if g is not None else "."))
     if summary["best_per_arm"]:
         parts = []
         for arm, label in summary["best_per_arm"].items():
