@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test repro smoke bench params diff clean studies timings
+.PHONY: all setup test test-fast repro smoke bench params diff clean studies timings
 
 all: test
 
@@ -27,6 +27,9 @@ setup: $(VENV)/.synced  ## create .venv from uv.lock
 
 test: setup  ## run the test suite
 	$(BIN)/python -m pytest
+
+test-fast: setup  ## the tests not marked slow (the edit loop, well under a minute); `make test` runs them all
+	$(BIN)/python -m pytest -m "not slow"
 
 repro: setup  ## regenerate every figure and metric (the full pipeline), then print the stage wall times
 	$(BIN)/python -m pipeline.compose --check

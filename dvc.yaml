@@ -308,20 +308,28 @@ stages:
           cache: false
 
 plots:
+  # Each curve its own colour: the templates in .dvc/plots/ colour by series and dash by revision
+  # (DVC's own colour by revision), so `dvc plots diff` tells both apart. series: one line per y
+  # column; trajectories: one line per value of `curve`, joined in `step` order. The page itself
+  # (.dvc/config plots.html_template) carries Vega inline and renders offline: ci/vendor_vega.py.
   - reports/plots/fig5.csv:
       x: update
       y: [mean, min, max]
+      template: series
       title: "Fig. 5: reward history of the ball interception"
       x_label: parameter update
       y_label: mean trial reward
   - reports/plots/fig4.csv:
       x: distance
       y: speed
-      template: scatter
+      template: trajectories
       title: "Fig. 4: commanded speed against estimated ball distance"
+      x_label: estimated ball distance (m), decreasing over time
+      y_label: commanded speed (m/s)
   - reports/plots/fig3.csv:
       x: update
       y: [reg_mean, unreg_mean, lqr_anchor]
+      template: series
       title: "Fig. 3: reward improvement with and without the regularisation term"
       x_label: parameter update
       y_label: reward

@@ -65,6 +65,7 @@ def wait_for(predicate, timeout: float, what: str):
 # ------------------------------------------------------------------------------ 1. divergence is a result
 
 
+@pytest.mark.slow
 def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     """Robot, fixed step of 100, guard off: one run's policy blows up in every trial (this used to end the
     stage with 'dlogpi contains NaN or inf' and no result for any run)."""
@@ -204,6 +205,7 @@ def test_a_non_finite_metric_is_an_error_when_written_and_when_read(tmp_path):
         Folder(tmp_path).json("metrics/robot.json")
 
 
+@pytest.mark.slow
 def test_a_stage_given_a_corrupt_input_fails_in_one_line_naming_it(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
@@ -225,6 +227,7 @@ def _start(args) -> subprocess.Popen:
                             env=env)
 
 
+@pytest.mark.slow
 def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
     out = tmp_path / "run"
     first = _start(["-m", "pipeline.train", *SMOKE, "learner.updates=40", "seed=0", f"hydra.run.dir={out}"])
@@ -241,6 +244,7 @@ def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
     assert summary["seed"] == 0 and "seed=0" in overrides and "seed=1" not in overrides
 
 
+@pytest.mark.slow
 def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
@@ -258,6 +262,7 @@ def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
 # ----------------------------------------------------------------------------------- 4. resuming sweeps
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.train", "-m", "seed=0,1,2", *SMOKE, "learner.updates=3", f"hydra.sweep.dir={sweep}"]
@@ -291,6 +296,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     assert {p: p.read_bytes() for p in sweep.glob("*/*.npz")} == before
 
 
+@pytest.mark.slow
 def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
@@ -302,6 +308,7 @@ def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
     assert (sweep / "1/history.npz").exists()
 
 
+@pytest.mark.slow
 def test_resume_is_for_sweeps_only(tmp_path):
     res = run(["-m", "pipeline.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
     assert res.returncode != 0 and "resume=true resumes a sweep" in res.stderr
@@ -318,6 +325,7 @@ time.sleep(600)
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("via_shell", [False, True], ids=["direct", "bash -c, as dvc runs it"])
 def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_path, via_shell):
     out = tmp_path / "run"
@@ -351,6 +359,7 @@ def _cmdline(pid: int) -> str:
         return ""
 
 
+@pytest.mark.slow
 def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
     sweep = tmp_path / "sweep"
     leader = _start(["-m", "pipeline.train", "-m", "seed=0,1,2,3", *SMOKE, "learner.updates=300",

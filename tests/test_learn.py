@@ -90,6 +90,7 @@ def test_same_seed_same_numbers_and_adding_seeds_changes_nothing(cartpole_imitat
     assert np.any(a.theta[:, 1] != a.theta[:, 0])  # it did update
 
 
+@pytest.mark.slow
 def test_parallel_workers_give_the_single_process_numbers(cartpole_imitation):
     plant, theta0 = cartpole_imitation
     ctrl = SumController((10, 10), 2.0)

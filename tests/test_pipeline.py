@@ -36,7 +36,7 @@ from pipeline.io import Folder, npz_bytes
 
 PY = sys.executable
 BIN = Path(PY).parent
-STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "evaluate", "render", "report", "analyse",
+STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report", "analyse",
                  "render_analysis")
 
 
@@ -117,6 +117,7 @@ def config_error_runs(tmp_path_factory):
         return dict(pool.map(go, CONFIG_ERRORS))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [c[0] for c in CONFIG_ERRORS])
 def test_config_error_is_one_line_naming_the_key(config_error_runs, name):
     _, stage, _, keys, value = _CASE[name]
@@ -132,6 +133,7 @@ def test_config_error_is_one_line_naming_the_key(config_error_runs, name):
     assert [n for n in (*declared, "timings.json") if (run_dir / n).exists()] == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", [c[0] for c in CONFIG_ERRORS])
 def test_config_error_leaves_the_run_dir_untouched(config_error_runs, name):
     """A refused config writes nothing at all (not even .hydra/), so the corrected command can reuse the run dir."""
@@ -140,6 +142,7 @@ def test_config_error_leaves_the_run_dir_untouched(config_error_runs, name):
     assert files_under(run_dir) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, typed, expanded", [
     pytest.param("malformed-bracket", "learner.alpha=[1", "cartpole.learners.reg.alpha=[1", id="malformed-bracket"),
     pytest.param("malformed-no-equals", "learner.alpha", "cartpole.learners.reg.alpha", id="malformed-no-equals"),
@@ -201,6 +204,7 @@ def broken_params_runs(tmp_path_factory):
         return dict(pool.map(go, [(case, how) for case in BROKEN_PARAMS for how in ("stage", "validate")]))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, key", [pytest.param(i, k, id=i) for i, k, _ in BROKEN_PARAMS])
 def test_broken_params_file_fails_the_dvc_stage_in_one_line(broken_params_runs, name, key):
     res, out = broken_params_runs[name, "stage"]
@@ -210,6 +214,7 @@ def test_broken_params_file_fails_the_dvc_stage_in_one_line(broken_params_runs, 
     assert files_under(out) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name, key", [pytest.param(i, k, id=i) for i, k, _ in BROKEN_PARAMS])
 def test_compose_validate_rejects_a_broken_params_file(broken_params_runs, name, key):
     res, _ = broken_params_runs[name, "validate"]
@@ -288,7 +293,7 @@ DVC_STAGES = dvc_stages()
 def test_dvc_yaml_foreach_expansion_is_complete():
     """The hand expansion finds the stages DVC runs (so the tests below check all of them)."""
     assert {"demonstrate@cartpole", "demonstrate@robot", "imitate@cartpole", "imitate@robot", "train@cartpole-reg",
-            "train@cartpole-unreg", "train@robot-enac", "anchor", "generalise", "evaluate", "fig3", "fig4_5",
+            "train@cartpole-unreg", "train@robot-enac", "anchor", "generalise", "references", "evaluate", "fig3", "fig4_5",
             "report"} <= set(DVC_STAGES)
     assert not [n for n, s in DVC_STAGES.items() if "${" in json.dumps(s)], "an unexpanded ${...} is left"
     run_modules = {parse_cmd(s["cmd"])[0].split(".", 1)[1] for s in DVC_STAGES.values()}
@@ -385,6 +390,7 @@ def _dvc_cmd(stage: str, **replace) -> list:
     return argv[1:]
 
 
+@pytest.mark.slow
 def test_dvc_command_writes_exactly_its_outs_byte_for_byte(tmp_path):
     """demonstrate@cartpole as dvc.yaml runs it (params.yaml, Hydra's run dir off), twice: same bytes."""
     stage = DVC_STAGES["demonstrate@cartpole"]
@@ -443,6 +449,7 @@ def hand_run(tmp_path_factory):
     return res, run_dir, state_changes(before, repo_state())
 
 
+@pytest.mark.slow
 def test_hand_run_writes_only_into_its_run_dir(hand_run):
     res, run_dir, changes = hand_run
     assert res.returncode == 0, res.stderr
@@ -463,6 +470,7 @@ def test_hand_run_writes_only_into_its_run_dir(hand_run):
     assert yaml.safe_load((run_dir / ".hydra" / "overrides.yaml").read_text()) == ["exp=cartpole"]
 
 
+@pytest.mark.slow
 def test_second_run_into_the_same_dir_is_refused(hand_run):
     res, run_dir, _ = hand_run
     assert res.returncode == 0, res.stderr
@@ -497,6 +505,7 @@ def _arrays():
             "alive": rng.random(11) < 0.5, "scalar": np.float64(2.5)}
 
 
+@pytest.mark.slow
 def test_npz_bytes_are_deterministic_and_round_trip():
     first = npz_bytes(_arrays())
     assert npz_bytes(_arrays()) == first
@@ -563,6 +572,7 @@ def test_shorthand_remembers_what_was_typed():
 # ------------------------------------------------------------------------------------------------ 7. --help
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("stage", ["train", "render"])
 def test_help_documents_the_choices_without_dumping_the_config(stage):
     res = run(["-m", f"pipeline.{stage}", "--help"])
@@ -575,6 +585,7 @@ def test_help_documents_the_choices_without_dumping_the_config(stage):
 # ------------------------------------------------------------------------------------------- 8. multirun
 
 
+@pytest.mark.slow
 def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.train", "-m", "learner.alpha=0,0.01", "profile=smoke", "train.runs=1",

@@ -116,6 +116,7 @@ def test_executable_and_module_exist(cmd):
         assert (ROOT / (module.replace(".", "/") + ".py")).is_file(), f"no module {module} in the repository"
 
 
+@pytest.mark.slow
 def test_config_error_examples_print_what_the_readme_shows():
     """The README's ``$ .venv/bin/python -m pipeline.train ...`` examples: exit status 2, its line on stderr."""
     examples = [c for c in COMMANDS if "output" in c]
@@ -127,6 +128,7 @@ def test_config_error_examples_print_what_the_readme_shows():
         assert res.stderr.strip().splitlines() == example["output"], example["cmd"]
 
 
+@pytest.mark.slow
 def test_cheap_commands_run():
     """``compose --validate`` runs as written; the stages the README runs by hand answer ``--help``."""
     modules = sorted({shlex.split(c["cmd"])[2] for c in COMMANDS if " -m pipeline." in c["cmd"]})
@@ -152,6 +154,7 @@ def copy_of_the_repository(dest: Path) -> Path:
     return dest
 
 
+@pytest.mark.slow
 def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
     """In a copy: the README's smoke composition, then the stage commands as DVC expands them, then one stage.
 

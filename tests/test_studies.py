@@ -25,6 +25,7 @@ def run(args, timeout=600) -> subprocess.CompletedProcess:
     return subprocess.run([PY, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", STUDIES)
 def test_every_study_preset_composes_at_the_papers_length(name):
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
@@ -50,6 +51,7 @@ def test_the_estimator_arms_set_what_their_names_say():
     assert family("arm=enac_tv-0.8") == "enac_tv" and family("policy.sigma=2") == "policy.sigma=2"
 
 
+@pytest.mark.slow
 def test_a_two_value_one_run_study_runs_end_to_end_and_keeps_a_crashed_job(tmp_path):
     sweep = tmp_path / "studies" / "sigma"
     done = run(["-m", "pipeline.train", "-m", "+sweep=sigma", "cartpole.policy.sigma=1,2", *TINY,
@@ -94,6 +96,7 @@ def test_the_slurm_launcher_config_composes():
     assert launcher.cpus_per_task == 2 and launcher.submitit_folder == "multirun/studies/trials/.submitit/%j"
 
 
+@pytest.mark.slow
 def test_submitit_local_runs_a_two_job_sweep(tmp_path):
     sweep = tmp_path / "sweep"
     done = run(["-m", "pipeline.train", "-m", "hydra/launcher=submitit_local", "seed=0,1", "profile=smoke", *TINY,

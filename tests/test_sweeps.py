@@ -106,6 +106,7 @@ def _hydra_app(where: Path, config: dict) -> Path:
     return app
 
 
+@pytest.mark.slow
 def test_expansion_numbers_the_jobs_as_a_real_hydra_multirun(tmp_path):
     app = _hydra_app(tmp_path, {"a": 1, "b": "x", "c": 0, "d": [1],
                                 "hydra": {"sweeper": {"params": {"a": "1,2", "b": "x,y,z"}}}})
@@ -267,6 +268,7 @@ def test_collapsed_from_the_summary_alone_equals_collapsed_from_the_history(swee
     assert without["below_imitation"].tolist() == [BELOW[n] for n in range(4)]
 
 
+@pytest.mark.slow
 def test_missing_and_extra_jobs_are_listed_never_dropped(sweep, tmp_path):
     import shutil
 
