@@ -85,7 +85,8 @@ def beside(out: Path, summary: dict, jobs: list, reference_runs: Path, variants=
         band = stats.curve_band(c)
         m, sd = c.mean(axis=0), c.std(axis=0)
         x = np.arange(c.shape[1])
-        ax.plot(x, m, color=colour, label=f"{label}: mean of {c.shape[0]} runs")
+        shown = f"best setting ({summary['best']})" if label == "best setting" else label
+        ax.plot(x, m, color=colour, label=f"{shown}: mean of {c.shape[0]} runs")
         ax.fill_between(x, m - sd, m + sd, color=colour, alpha=0.1, linewidth=0)
         ax.fill_between(x, band["low"], band["high"], color=colour, alpha=0.3, linewidth=0)
     ax.set_xlabel("parameter update")
