@@ -57,7 +57,7 @@ clean:
 	rm -rf $(VENV) $(VENV)-tools outputs multirun logs
 
 STUDIES ?= trials sigma degree estimator step regulariser
-studies: setup  ## run the studies (conf/sweep/; about 40 min on 2 cores) and rewrite reports/studies/ (commit it)
+studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores) and rewrite reports/studies/ (commit it)
 	@failed=""; for s in $(STUDIES); do \
 	  echo "== study $$s"; \
 	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
