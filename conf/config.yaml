@@ -17,6 +17,7 @@ in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null:
 out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
 timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
 resume: false    # with -m and an existing hydra.sweep.dir: keep the complete jobs, rerun the others
+policy_file: null  # a policy file (train writes policies/run_<i>.json) that generalise/evaluate test instead of in_dir's learners
 
 hydra:
   run:

@@ -186,6 +186,7 @@ class RunConfig:
     out_dir: Optional[str]
     timings: Optional[str]
     resume: bool
+    policy_file: Optional[str]
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -3,7 +3,8 @@
 Each run's initial (imitated) and final policy of the learner drives
 ``robot.evaluate.trials`` episodes with sensor noise and no exploration. Writes
 ``evaluate.json``: returns, capture flags and capture times (s) per run and trial, and
-one example trajectory (estimated distance, commanded speed) of run 0 for Figure 4.
+one example trajectory (estimated distance, commanded speed) of run 0 for Figure 4. With
+``policy_file=<path>`` (a hand run) it evaluates that policy file instead (key ``policy``).
 """
 
 from __future__ import annotations
@@ -22,11 +23,18 @@ log = logging.getLogger(__name__)
 def main(run: app.Run) -> None:
     """Evaluate the trained policies (exp=robot)."""
     exp = run.experiment
-    variant, _ = exp.learner(run.config.variant)
-    theta = run.require_inputs(f"train/{variant}/history.npz").npz(f"train/{variant}/history.npz")["theta"]
     result = {"trials": exp.cfg.evaluate.trials}
-    for label, index in (("initial", 0), ("final", -1)):
-        res = exp.evaluate(theta[:, index])
+    if run.config.policy_file is not None:  # one policy file instead of the learner's runs
+        from zpolicy.policy_file import read
+
+        policies = {"policy": exp.check_policy(read(run.config.policy_file), run.config.policy_file)[None]}
+        result["policy_file"] = run.config.policy_file
+    else:
+        variant, _ = exp.learner(run.config.variant)
+        theta = run.require_inputs(f"train/{variant}/history.npz").npz(f"train/{variant}/history.npz")["theta"]
+        policies = {"initial": theta[:, 0], "final": theta[:, -1]}
+    for label, thetas in policies.items():
+        res = exp.evaluate(thetas)
         result[label] = res
         log.info("%s: capture rate %.3f, mean capture time %.2f s, mean return %.1f", label, res["captured"].mean(),
                  np.nanmean(res["capture_time_s"]), res["returns"].mean())

@@ -281,8 +281,12 @@ class Folder:
                     f"{path} already exists and was not produced by this run; remove it (or let `dvc repro` "
                     "do so) or choose another output directory (out_dir=... or hydra.run.dir=...)")
 
+    def _declares(self, name: str) -> bool:
+        """``name`` is a declared output, or lies in a declared folder (a declared name ending in ``/``)."""
+        return name in self.declared or any(d.endswith("/") and name.startswith(d) for d in self.declared)
+
     def _target(self, name: str) -> Path:
-        if self.declared is not None and name not in self.declared:
+        if self.declared is not None and not self._declares(name):
             raise RuntimeError(f"{name} is not a declared output of this stage ({', '.join(self.declared)})")
         path = self.root / name
         if path.exists():

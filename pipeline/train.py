@@ -5,7 +5,8 @@ Trains the learner ``<exp>.learners.<variant>`` (``variant=null``: the first one
 in-process, so sweeps over the degree or the plant refit the imitation). Writes
 ``history.npz`` (per run and update: theta, trial and evaluation returns, lam, |g|,
 cond(F), rank, step norm, guard events, failures; :class:`zpolicy.learn.History`) and
-``summary.json`` (settings and the final rewards per run).
+``summary.json`` (settings and the final rewards per run) and ``policies/run_<i>.json``, every
+run's final policy as a policy file (:mod:`zpolicy.policy_file`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ import numpy as np
 
 from pipeline import app, metrics
 
-OUTPUTS = ("history.npz", "summary.json")
+OUTPUTS = ("history.npz", "summary.json", "policies/")
 log = logging.getLogger(__name__)
 
 
@@ -53,6 +54,7 @@ def main(run: app.Run) -> None:
         "final_spectral_radius": hist.spectral_radius[:, -1],
     }
     run.out.write_json("summary.json", summary)
+    write_policies(run, exp, variant, hist)
     log.info("%s %s: eval reward initial %.1f, final %.1f +- %.1f -> %s", exp.name, variant, ev[:, 0].mean(),
              ev[:, -1].mean(), ev[:, -1].std(), run.out.root)
     if faults["skipped_updates"] or faults["runs_unstable_at_end"]:
@@ -60,6 +62,37 @@ def main(run: app.Run) -> None:
                     "with an unstable policy (largest pole radius %.3g)", faults["skipped_updates"],
                     faults["runs_with_skipped_updates"], faults["excluded_trials"], faults["diverged_trials"],
                     faults["runs_unstable_at_end"], faults["final_spectral_radius_max"])
+
+
+def git_revision() -> str:
+    """``git describe --always --dirty`` of the checkout the code runs from, or ``unknown``."""
+    import subprocess
+
+    try:
+        res = subprocess.run(["git", "describe", "--always", "--dirty"], cwd=app.ROOT, capture_output=True,
+                             text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return res.stdout.strip() if res.returncode == 0 and res.stdout.strip() else "unknown"
+
+
+def write_policies(run: app.Run, exp, variant: str, hist) -> None:
+    """``policies/run_<i>.json``: every run's final policy as a policy file (:mod:`zpolicy.policy_file`).
+
+    Provenance: stage, experiment, learner, run (seed index), update and root seed. A hand run or
+    sweep job also records the git revision; under DVC (``out_dir`` set) dvc.lock is the provenance,
+    so that the file, like every DVC output, depends on the code and parameters only.
+    """
+    from zpolicy.policy_file import to_json
+
+    updates = hist.theta.shape[1] - 1
+    for i, seed_index in enumerate(hist.seed_index):
+        provenance = {"stage": "train", "experiment": exp.name, "learner": variant, "run": int(seed_index),
+                      "update": int(updates), "seed": run.config.seed}
+        if run.config.out_dir is None:
+            provenance["git_revision"] = git_revision()
+        record = exp.policy_record(hist.theta[i, -1], provenance)
+        run.out.write_bytes(f"policies/run_{int(seed_index):02d}.json", to_json(record).encode())
 
 
 if __name__ == "__main__":

@@ -26,7 +26,7 @@ import numpy as np
 from .controllers import SumController
 from .policy import ZPolicy, theta_to_ba
 
-__all__ = ["FORMAT", "PolicyRecord", "policy_record", "to_json", "from_json", "write", "read"]
+__all__ = ["FORMAT", "PolicyRecord", "policy_record", "plant_hash", "to_json", "from_json", "write", "read"]
 
 FORMAT = "zpolicy.policy/1"
 
@@ -413,6 +413,21 @@ def from_json(text: str) -> PolicyRecord:
     for i, (block, policy) in enumerate(zip(blocks, policies)):
         _check_block(block, i, policy, f"{record.inputs[i]!r}, " if record.inputs else "")
     return record
+
+
+def plant_hash(params) -> str:
+    """``sha256:<hex>`` of a plant's parameters (a dataclass), from their canonical JSON.
+
+    Two plants with the same parameter values get the same hash, whatever the Python
+    objects; a policy file records it so that a policy is not run on another plant unnoticed.
+    """
+    import dataclasses
+    import hashlib
+
+    if not dataclasses.is_dataclass(params) or isinstance(params, type):
+        raise TypeError(f"params must be a dataclass instance, got {type(params).__name__}")
+    text = json.dumps(dataclasses.asdict(params), sort_keys=True, allow_nan=False, separators=(",", ":"))
+    return "sha256:" + hashlib.sha256(text.encode()).hexdigest()
 
 
 # --------------------------------------------------------------------------- files

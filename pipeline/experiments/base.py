@@ -35,6 +35,7 @@ class Experiment:
     name: str = ""
     schema: type = None
     figures: tuple = ()
+    input_names: tuple = ()  # what each z-policy reads, for policy files
 
     def __init__(self, cfg, seed: int):
         self.cfg = cfg
@@ -145,6 +146,33 @@ class Experiment:
                              f"{list(self.controller.degrees)} has {self.controller.n_params} parameters; run "
                              f"`dvc repro imitate@{self.name}`")
         return theta
+
+    def policy_record(self, theta, provenance: dict):
+        """A :class:`zpolicy.policy_file.PolicyRecord` of ``theta`` for this experiment's controller and plant."""
+        from zpolicy.policy_file import plant_hash, policy_record
+
+        return policy_record(self.controller, theta, experiment=self.name, plant_hash=plant_hash(self.cfg.plant),
+                             dt=self.plant.control_period, provenance=provenance, inputs=self.input_names)
+
+    def check_policy(self, record, source: str) -> np.ndarray:
+        """theta of a policy file's record, if it was made for this experiment, controller and plant.
+
+        Raises
+        ------
+        ValueError
+            Naming ``source`` and the first field that differs (experiment, degrees, exploration mode or
+            the plant's parameter hash).
+        """
+        from zpolicy.policy_file import plant_hash
+
+        ctrl = self.controller
+        for what, got, want in (("experiment", record.experiment, self.name),
+                                ("degrees", tuple(record.degrees), tuple(ctrl.degrees)),
+                                ("exploration mode", record.mode, ctrl.mode),
+                                ("plant (parameter hash)", record.plant_hash, plant_hash(self.cfg.plant))):
+            if got != want:
+                raise ValueError(f"{source} is a policy for {what} {got!r}, this run's is {want!r}")
+        return np.asarray(record.theta, dtype=float)
 
     def train(self, variant: str | None, theta0, workers: int, progress: bool) -> History:
         _, learner = self.learner(variant)

@@ -154,6 +154,7 @@ class CartPoleConfig:
 class CartPoleExperiment(Experiment):
     name = "cartpole"
     schema = CartPoleConfig
+    input_names = ("e1 = -x (cart position, m)", "e2 = -angle (pole angle, rad)")
     figures = ("figures/fig3.png", "plots/fig3.csv", "metrics/cartpole.json")
     analysis_figures = ("figures/analysis_spectral_radius.png", "figures/analysis_poles.png",
                         "figures/analysis_bode.png", "figures/analysis_roa.png", "metrics/analysis.json")

@@ -76,6 +76,7 @@ class RobotConfig:
 
 class RobotExperiment(Experiment):
     name = "robot"
+    input_names = ("e1 = estimated ball distance, bumper to ball surface (m)",)
     schema = RobotConfig
     figures = ("figures/fig4.png", "plots/fig4.csv", "figures/fig5.png", "plots/fig5.csv", "metrics/robot.json")
 
