@@ -174,6 +174,19 @@ class Experiment:
                 raise ValueError(f"{source} is a policy for {what} {got!r}, this run's is {want!r}")
         return np.asarray(record.theta, dtype=float)
 
+    def episode_outcome(self, episode) -> dict:
+        """What the first trial of ``episode`` came to, for people (``pipeline.play``).
+
+        ``episode``: :func:`zpolicy.rollout.evaluate` with ``record_state=True``. Returns ``return``,
+        ``outcome`` (here "failed" or "ran to the horizon") and ``steps`` (control steps taken);
+        an experiment adds its task's words and times.
+        """
+        horizon = episode.alive.shape[1]
+        end = int(episode.end_step[0])
+        return {"return": float(episode.returns[0]),
+                "outcome": "failed" if episode.failed[0] else "ran to the horizon",
+                "steps": end + 1 if end < horizon else horizon}
+
     def train(self, variant: str | None, theta0, workers: int, progress: bool) -> History:
         _, learner = self.learner(variant)
         return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,

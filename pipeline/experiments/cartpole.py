@@ -257,6 +257,20 @@ class CartPoleExperiment(Experiment):
                 "successes": int(success.sum()), "attempts": int(success.size),
                 "failed": ep.failed.reshape(runs, n_starts), "returns": ep.returns.reshape(runs, n_starts)}
 
+    def episode_outcome(self, episode) -> dict:
+        """Return, outcome ("failed", "reached target" or "did not reach the target"), steps, the first
+        state in the target region of eq. 67 (``target_step`` control steps from the start,
+        ``time_to_target_s``; None if never) and the generalisation rule's success at the end."""
+        out = super().episode_outcome(episode)
+        states = episode.extra["states"][0, : out["steps"] + 1]  # the start, then the state after each step
+        inside = np.flatnonzero(in_target(self.cfg.plant, states))
+        failed = bool(episode.failed[0])
+        out["outcome"] = "failed" if failed else "reached target" if inside.size else "did not reach the target"
+        out["target_step"] = int(inside[0]) if inside.size else None
+        out["time_to_target_s"] = float(inside[0] * self.plant.control_period) if inside.size else None
+        out["in_target_at_end"] = bool(not failed and in_target(self.cfg.plant, episode.final_state[:1])[0])
+        return out
+
     def analyse(self, inputs) -> tuple[dict, dict]:
         """analysis.json and analysis.npz: the control analysis of the imitation, the learners and the anchor."""
         from pipeline.analysis import analyse

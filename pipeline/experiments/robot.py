@@ -105,12 +105,27 @@ class RobotExperiment(Experiment):
         starts = np.tile(self.start, (n, 1))
         ep = evaluate(self.plant, self.controller, np.repeat(thetas, trials, axis=0), starts, horizon, nthread=2,
                       sensor_noise=sensor)
-        captured = (ep.end_step < horizon) & ~ep.failed
-        time_s = np.where(captured, (ep.end_step + 1) * self.plant.control_period, np.nan)
+        captured, time_s = self.captures(ep)
         shape = (thetas.shape[0], trials)
         return {"returns": ep.returns.reshape(shape), "captured": captured.reshape(shape),
                 "capture_time_s": time_s.reshape(shape),
                 "example": {"e": ep.e[0, :, 0][ep.alive[0]], "u": ep.u[0][ep.alive[0]]}}
+
+    def captures(self, episodes) -> tuple[np.ndarray, np.ndarray]:
+        """Per trial: captured (ended before the horizon without failing) and the capture time, s
+        (the end of the capturing step; NaN if not captured)."""
+        captured = (episodes.end_step < episodes.alive.shape[1]) & ~episodes.failed
+        return captured, np.where(captured, (episodes.end_step + 1) * self.plant.control_period, np.nan)
+
+    def episode_outcome(self, episode) -> dict:
+        """Return, outcome ("captured", "lost the ball", "diverged" or "not captured within the horizon"),
+        steps and ``capture_time_s`` (None if not captured)."""
+        out = super().episode_outcome(episode)
+        captured, time_s = self.captures(episode)
+        out["outcome"] = ("captured" if captured[0] else "diverged" if episode.diverged[0]
+                          else "lost the ball" if episode.failed[0] else "not captured within the horizon")
+        out["capture_time_s"] = float(time_s[0]) if captured[0] else None
+        return out
 
     def render(self, inputs, out) -> dict:
         variant, learner = self.learner()

@@ -35,10 +35,14 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.0033333333333333" gravity="0 0 -9.81" integrator="implicitfast"/>
   <visual>
+    <!-- frames up to 1920 x 1080; the spot light's shadow map 1024 (MuJoCo's 4096 costs 0.1 s a frame in
+         software OpenGL; the directional light's shadow over the infinite floor would speckle it) -->
     <global offwidth="1920" offheight="1080"/>
+    <quality shadowsize="1024"/>
   </visual>
   <worldbody>
-    <light name="sun" directional="true" pos="0 0 5" dir="0.2 0.3 -1" diffuse="0.6 0.6 0.6"/>
+    <light name="sun" directional="true" pos="0 0 5" dir="0.2 0.3 -1" diffuse="0.6 0.6 0.6"
+           castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="1" condim="3"
           friction="0.8 0.005 0.006" rgba="0.2 0.5 0.2 1"/>
     <body name="robot" pos="0 0 0">
@@ -47,8 +51,8 @@
       <joint name="robot_yaw" type="hinge" axis="0 0 1"/>
       <!-- uniform box 0.40 x 0.50 x 0.80 m of 30 kg -->
       <inertial pos="0 0 0.4" mass="30" diaginertia="2.225 2.0 1.025"/>
-      <camera name="track" mode="trackcom" pos="-1.6 -2.6 2.4" xyaxes="0.68 -0.733 0 0.378 0.351 0.857"/>
-      <light name="spot" mode="trackcom" pos="-1 -1.5 3" dir="0.5 0.5 -1" diffuse="0.4 0.4 0.4"/>
+      <camera name="track" mode="trackcom" pos="0.8 -3.4 1.8" xyaxes="0.996 -0.088 0 0.037 0.423 0.905"/>
+      <light name="spot" mode="trackcom" pos="-1 -1.5 3" dir="0.5 0.5 -1" cutoff="60" diffuse="0.4 0.4 0.4"/>
       <geom name="chassis" type="box" size="0.2 0.25 0.38" pos="0 0 0.42" contype="2" conaffinity="2"
             priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.2 0.2 0.2 1"/>
       <geom name="bumper" type="box" size="0.01 0.13 0.06" pos="0.21 0 0.11" contype="2" conaffinity="2"

@@ -94,12 +94,20 @@ def build_model(params: CartPoleParams) -> mujoco.MjModel:
     model.actuator_ctrlrange[0] = [-params.force_max, params.force_max]
     model.dof_damping[model.joint("slider").dofadr[0]] = params.cart_damping
     model.dof_damping[model.joint("hinge").dofadr[0]] = params.pole_damping
-    # scenery (massless, never colliding): the failure limits and the target region as drawn
+    place_scenery(model, params)
+    mujoco.mj_setConst(model, mujoco.MjData(model))
+    return model
+
+
+def place_scenery(model: mujoco.MjModel, params: CartPoleParams) -> None:
+    """Draw the failure limits and the target region where ``params`` put them.
+
+    The markers are scenery for :mod:`zpolicy.render`: massless geoms that never collide, so moving
+    them changes no simulation (``tests/test_play.py`` compares with the model stripped of them).
+    """
     model.geom_pos[model.geom("limit_low").id][0] = -params.x_limit
     model.geom_pos[model.geom("limit_high").id][0] = params.x_limit
     model.geom_size[model.geom("target").id][0] = params.target_x
-    mujoco.mj_setConst(model, mujoco.MjData(model))
-    return model
 
 
 def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, force):

@@ -19,10 +19,13 @@
           equality="disable" warmstart="disable" filterparent="disable"/>
   </option>
   <visual>
+    <!-- frames up to 1920 x 1080; no light casts a shadow (none would show from this camera, and a
+         shadow map costs 0.02-0.1 s a frame in software OpenGL) -->
     <global offwidth="1920" offheight="1080"/>
   </visual>
   <worldbody>
-    <light name="sun" directional="true" pos="0 -1 4" dir="0 0.3 -1" diffuse="0.6 0.6 0.6"/>
+    <light name="sun" directional="true" pos="0 -1 4" dir="0 0.3 -1" diffuse="0.6 0.6 0.6"
+           castshadow="false"/>
     <geom name="floor" type="plane" pos="0 0 -0.06" size="0 0 0.05" contype="0" conaffinity="0"
           rgba="0.55 0.55 0.5 1"/>
     <geom name="backdrop" type="plane" pos="0 3 0" zaxis="0 -1 0" size="0 0 0.05" contype="0" conaffinity="0"
@@ -40,7 +43,8 @@
            picture follows the cart without shaking when the pole swings (trackcom would follow
            the centre of mass of cart and pole) -->
       <camera name="track" mode="track" pos="0 -3.6 1.0" xyaxes="1 0 0 0 0.151 0.989"/>
-      <light name="spot" mode="track" pos="0 -1.5 2.5" dir="0 0.5 -1" diffuse="0.4 0.4 0.4"/>
+      <light name="spot" mode="track" pos="0 -1.5 2.5" dir="0 0.5 -1" cutoff="60" diffuse="0.4 0.4 0.4"
+             castshadow="false"/>
       <geom type="box" size="0.2 0.1 0.05" contype="0" conaffinity="0" rgba="0.3 0.3 0.8 1"/>
       <body name="pole">
         <joint name="hinge" type="hinge" axis="0 1 0" damping="0"/>

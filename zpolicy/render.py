@@ -1,0 +1,226 @@
+"""Watch a controller: one noise-free episode rendered frame by frame, and a deterministic GIF of it.
+
+:func:`render_episode` runs the episode with :func:`zpolicy.rollout.evaluate` (``record_state=True``)
+and draws every recorded state with ``mujoco.Renderer`` through the model's camera (the plants'
+MJCF name theirs ``track``: it follows the cart, or the robot). :func:`write_gif` writes the frames
+with Pillow; the same frames always give the same bytes. Only the caller chooses paths.
+
+Rendering needs an OpenGL context. On a machine without a display, :func:`use_headless_gl`
+(called before the first renderer) selects MuJoCo's EGL backend.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+import os
+import threading
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from .rollout import Episodes, evaluate
+
+__all__ = ["use_headless_gl", "render_episode", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
+
+# GIF delays are whole hundredths of a second, and viewers slow any delay below 2/100 s down to 1/10 s.
+GIF_MAX_FPS = 50.0
+
+
+def use_headless_gl() -> None:
+    """Select MuJoCo's EGL backend when neither ``MUJOCO_GL`` nor ``DISPLAY`` is set.
+
+    Notes
+    -----
+    ``mujoco`` picks its OpenGL backend once, when ``mujoco.rendering.classic.gl_context`` is
+    imported, which ``import mujoco`` does; without ``MUJOCO_GL`` it picks GLFW, which needs a
+    display. The plants import ``mujoco`` long before anything renders, so setting the variable
+    is not enough: this function sets ``MUJOCO_GL=egl`` and imports that module again, so that
+    the next ``mujoco.Renderer`` creates an EGL context, which needs no display (Mesa's software
+    EGL does when there is no GPU; MuJoCo's OSMesa backend failed where this was written). A
+    ``MUJOCO_GL`` or ``DISPLAY`` already set is left alone: the user chose. Calling it again
+    does nothing.
+    """
+    if os.environ.get("MUJOCO_GL") or os.environ.get("DISPLAY"):
+        return
+    os.environ["MUJOCO_GL"] = "egl"
+    import importlib
+
+    from mujoco.rendering.classic import gl_context
+
+    importlib.reload(gl_context)
+
+
+def _frame_stride(control_period: float, fps) -> int:
+    """Control steps per frame: 1 for ``fps=None``, else the whole number (1 / control_period) / fps."""
+    if fps is None:
+        return 1
+    rate = 1.0 / control_period
+    if isinstance(fps, bool) or not isinstance(fps, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a finite number > 0 or None, got {fps!r}")
+    stride = round(rate / fps)
+    if stride < 1 or not math.isclose(stride * fps, rate, rel_tol=1e-9):
+        raise ValueError(f"fps must divide the control rate {rate:g} Hz (a frame every whole number of "
+                         f"control steps, e.g. {rate:g}, {rate / 2:g} or {rate / 5:g}), got {fps!r}")
+    return stride
+
+
+def render_episode(plant, controller, theta, start, horizon: int, *, width: int = 320, height: int = 240,
+                   fps=None, camera="track") -> tuple[np.ndarray, Episodes]:
+    """One noise-free episode of ``controller`` with ``theta`` from ``start``, rendered.
+
+    Parameters
+    ----------
+    plant : MujocoPlant
+        Its ``model`` is drawn; its batches' state rows are qpos then qvel.
+    controller : SumController
+    theta : array_like, shape (n_params,)
+    start : array_like, shape (n_start,)
+        One start state in the plant's layout (cart-pole (x, angle), ball interception (d,)).
+    horizon : int
+        Control steps of the episode.
+    width, height : int
+        Pixels, at most the model's offscreen buffer (``<visual><global offwidth offheight>``).
+    fps : float, optional
+        Frames per second of simulated time; None: one frame per control step. It must divide
+        the control rate 1 / ``plant.control_period``.
+    camera : str or int
+        A camera of the model (name or id); -1 is MuJoCo's free camera.
+
+    Returns
+    -------
+    frames : ndarray of uint8, shape (T, height, width, 3)
+        RGB, row 0 at the top. Frame i shows the state after i * stride control steps
+        (stride = 1 / (fps * control_period)), from the start to the episode's last state:
+        T = n // stride + 1 with n = ``horizon``, or ``end_step + 1`` for an episode that
+        ended before the horizon (after its end the recorded state means nothing).
+    episode : Episodes
+        The episode of one trial, with ``extra["states"]`` (1, horizon + 1, nq + nv).
+
+    Raises
+    ------
+    ValueError
+        For a theta, start, size, fps or camera the plant cannot take (checked before the episode
+        runs, but for theta and start).
+    """
+    model = plant.model
+    for name, value, limit in (("width", width, model.vis.global_.offwidth),
+                               ("height", height, model.vis.global_.offheight)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 1 <= value <= limit:
+            raise ValueError(f"{name} must be an int in [1, {limit}] (the model's offscreen buffer), got {value!r}")
+    if isinstance(camera, str):
+        if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+            names = [model.camera(i).name for i in range(model.ncam)]
+            raise ValueError(f"camera {camera!r} is not a camera of the model (it has {names or 'none'})")
+    elif isinstance(camera, bool) or not isinstance(camera, (int, np.integer)) or not -1 <= camera < model.ncam:
+        raise ValueError(f"camera must be a camera name or an id in [-1, {model.ncam - 1}], got {camera!r}")
+    stride = _frame_stride(plant.control_period, fps)
+    theta = np.asarray(theta, dtype=float)
+    if theta.shape != (controller.n_params,):
+        raise ValueError(f"theta must have shape ({controller.n_params},), got {theta.shape}")
+    start = np.atleast_1d(np.asarray(start, dtype=float))
+    if start.ndim != 1:
+        raise ValueError(f"start must be one state row, got shape {start.shape}")
+
+    episode = evaluate(plant, controller, theta[None], start[None], horizon, record_state=True)
+    states = episode.extra["states"][0]
+    if states.shape[1] != model.nq + model.nv:
+        raise ValueError(f"the plant's state rows have {states.shape[1]} entries, its model nq + nv = "
+                         f"{model.nq + model.nv}; render_episode needs rows qpos then qvel")
+    last = int(episode.end_step[0]) + 1 if episode.end_step[0] < horizon else int(horizon)
+    shown = states[: last + 1 : stride]
+
+    use_headless_gl()
+    data = mujoco.MjData(model)
+    frames = np.empty((shown.shape[0], height, width, 3), dtype=np.uint8)
+    renderer = mujoco.Renderer(model, height=height, width=width)
+    try:
+        for i, state in enumerate(shown):
+            data.qpos[:] = state[: model.nq]
+            data.qvel[:] = state[model.nq:]
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=camera)
+            frames[i] = renderer.render()
+    finally:
+        renderer.close()
+    return frames, episode
+
+
+def _check_frames(frames) -> np.ndarray:
+    frames = np.asarray(frames)
+    if frames.dtype != np.uint8 or frames.ndim != 4 or frames.shape[-1] != 3 or frames.shape[0] < 1:
+        raise ValueError(f"frames must be uint8 of shape (T >= 1, H, W, 3), got {frames.dtype} {frames.shape}")
+    return frames
+
+
+def _delays_cs(n_frames: int, fps: float) -> list[int]:
+    """Per-frame GIF delays (1/100 s) whose running sum is frame i's time rounded: real time on average."""
+    ends = [round((i + 1) * 100.0 / fps) for i in range(n_frames)]
+    return [b - a for a, b in zip([0] + ends[:-1], ends)]
+
+
+def gif_bytes(frames, fps: float) -> bytes:
+    """The GIF of ``frames`` (T, H, W, 3) uint8 at ``fps`` frames per second, looping.
+
+    Notes
+    -----
+    Deterministic: one 256-colour palette for the whole clip, by median cut (no dithering) over
+    at most 16 evenly spaced frames, every frame mapped to it; Pillow writes no timestamp or
+    other metadata into a GIF. GIF delays are whole hundredths of a second, so frame i's delay
+    is round((i+1) 100 / fps) - round(i 100 / fps): 2/100 s each at 50 fps, 3, 3, 4, ... at
+    30 fps. Pillow stores a frame identical to the previous one by lengthening the previous
+    delay, so the file may hold fewer frames than ``frames`` (the clip's timing is unchanged).
+
+    Raises
+    ------
+    ValueError
+        If ``frames`` is not (T, H, W, 3) uint8 or ``fps`` is not in (0, 50] (viewers play
+        delays below 2/100 s at 1/10 s).
+    """
+    from PIL import Image
+
+    frames = _check_frames(frames)
+    if isinstance(fps, bool) or not isinstance(fps, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(fps) and 0 < fps <= GIF_MAX_FPS):
+        raise ValueError(f"fps must be a number in (0, {GIF_MAX_FPS:g}] (a GIF delay is at least 2/100 s), got "
+                         f"{fps!r}; render fewer frames per second (render_episode's fps)")
+    delays = _delays_cs(frames.shape[0], float(fps))  # each >= 2 for fps <= 50
+    sample = frames[np.unique(np.linspace(0, frames.shape[0] - 1, min(16, frames.shape[0])).round().astype(int))]
+    mosaic = Image.fromarray(np.ascontiguousarray(sample.reshape(-1, frames.shape[2], 3)), "RGB")
+    palette = mosaic.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
+    images = [Image.fromarray(f, "RGB").quantize(palette=palette, dither=Image.Dither.NONE) for f in frames]
+    buffer = io.BytesIO()
+    images[0].save(buffer, format="GIF", save_all=True, append_images=images[1:], loop=0, optimize=False,
+                   duration=[10 * d for d in delays])
+    return buffer.getvalue()
+
+
+def write_gif(path, frames, fps: float) -> Path:
+    """Write :func:`gif_bytes` of ``frames`` to ``path`` (suffix ``.gif``) atomically; returns the path.
+
+    Only GIF: an MP4 would need an encoder this project does not depend on. The bytes go to a
+    temporary file beside ``path`` that then replaces it, so a reader never sees a partial clip.
+    The directory must exist.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` does not end in ``.gif``, or as :func:`gif_bytes`.
+    """
+    path = Path(path)
+    if path.suffix.lower() != ".gif":
+        raise ValueError(f"path must end in .gif (the only video format written; MP4 would need an encoder "
+                         f"such as ffmpeg, which is not a dependency), got {str(path)!r}")
+    data = gif_bytes(frames, fps)
+    temp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    try:
+        with open(temp, "xb") as fh:
+            fh.write(data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(temp, path)
+    finally:
+        temp.unlink(missing_ok=True)
+    return path
