@@ -218,6 +218,49 @@ stages:
       - reports/metrics/references.json:
           cache: false
 
+  media_cartpole:
+    # clips: the imitation beside the best regularised run, and the worst unregularised run
+    cmd: ${python} -m pipeline.media ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
+    deps:
+      - data/cartpole/initial.json
+      - data/cartpole/train/reg
+      - data/cartpole/train/unreg
+      - pipeline/media.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
+      - zpolicy
+    params:
+      - cartpole.plant
+      - cartpole.policy
+      - cartpole.train.start
+    outs:
+      - reports/media/cartpole_reg.gif:
+          cache: false
+      - reports/media/cartpole_unreg.gif:
+          cache: false
+
+  media_robot:
+    # a clip: the imitation beside the best seed's optimised interception
+    cmd: ${python} -m pipeline.media ${app} exp=robot variant=enac in_dir=data/robot out_dir=reports
+    deps:
+      - data/robot/initial.json
+      - data/robot/train/enac
+      - pipeline/media.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/io.py
+      - pipeline/experiments
+      - zpolicy
+    params:
+      - robot.plant
+      - robot.policy
+      - robot.train.start
+    outs:
+      - reports/media/robot.gif:
+          cache: false
+
   fig3:
     # Figure 3 and the cart-pole metrics
     cmd: ${python} -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
@@ -283,6 +326,9 @@ stages:
       - reports/metrics/robot.json
       - reports/metrics/analysis.json
       - reports/metrics/references.json
+      - reports/media/cartpole_reg.gif
+      - reports/media/cartpole_unreg.gif
+      - reports/media/robot.gif
       - reports/figures/analysis_spectral_radius.png
       - reports/figures/analysis_poles.png
       - reports/figures/analysis_bode.png

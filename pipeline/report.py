@@ -305,6 +305,14 @@ def build(inputs: Folder, params: dict) -> str:
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Statistics", ""] + statistics_section(cp, rb)
     out += ["## References for the learned reward", ""] + references_section(inputs.json("metrics/references.json"))
+    out += ["## Clips", "",
+            "![cart-pole: imitation, best regularised run](media/cartpole_reg.gif) "
+            "![cart-pole: worst unregularised run](media/cartpole_unreg.gif) "
+            "![robot: imitation, optimised](media/robot.gif)", "",
+            "From the training start, noise-free (stage `media`): the cart-pole's imitation (left) beside the best "
+            "regularised run's final policy (right); the unregularised run that ends worst; the robot's imitation "
+            "(left) beside the optimised interception of its best seed (right). `python -m pipeline.play` renders "
+            "any other policy.", ""]
     out += ["## Figures", "",
             "![Figure 3](figures/fig3.png)", "",
             "Figure 3: evaluation reward against parameter update, mean +- std over the runs (light band, the paper's), "

@@ -36,7 +36,8 @@ from pipeline.io import Folder, npz_bytes
 
 PY = sys.executable
 BIN = Path(PY).parent
-STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report", "analyse",
+STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report",
+                 "analyse", "media",
                  "render_analysis")
 
 
