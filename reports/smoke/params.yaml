@@ -207,3 +207,4 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
+policy_file: null
