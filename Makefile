@@ -19,7 +19,7 @@ $(VENV)-tools/bin/uv:
 	$(VENV)-tools/bin/pip install --quiet "uv==$(UV_VERSION)"
 
 $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
-	$(UV) sync --frozen --all-extras --compile-bytecode --python $(PYTHON)
+	$(UV) sync --frozen --all-extras --all-groups --compile-bytecode --python $(PYTHON)
 	$(BIN)/python -m compileall -q zpolicy pipeline ci
 	touch $@
 

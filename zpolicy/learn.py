@@ -391,7 +391,10 @@ def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, r
     thetas = _tile(theta0, S)
     rounds = range(U + 1)
     if progress:
-        from tqdm.auto import tqdm
+        try:
+            from tqdm.auto import tqdm
+        except ImportError as err:  # an optional dependency of the library: zpolicy[progress]
+            raise ImportError("progress=True needs tqdm (pip install 'zpolicy[progress]' or tqdm)") from err
 
         rounds = tqdm(rounds, desc=f"train seeds {seed_indices[0]}..{seed_indices[-1]}", position=position,
                       leave=True, dynamic_ncols=True)
