@@ -14,13 +14,14 @@ import fnmatch
 import io
 import json
 import math
-import os
 import zipfile
 import zlib
 from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+
+from zpolicy._files import atomic_write as zpolicy_atomic_write
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -157,20 +158,10 @@ def jsonable(obj):
 
 
 def atomic_write(path, data: bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and ``os.replace``:
-    a reader (or a killed writer) sees the old file or the whole new one, never a part."""
+    """:func:`zpolicy._files.atomic_write`, creating the folder first."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    try:
-        with open(tmp, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
-    return path
+    return zpolicy_atomic_write(path, data)
 
 
 def json_bytes(data: dict) -> bytes:

@@ -39,14 +39,19 @@ def side_by_side(*clips) -> np.ndarray:
     return np.concatenate(padded, axis=2)
 
 
+def frame_rate(exp) -> float:
+    """``FPS``, or one frame per control step when ``FPS`` does not divide the control rate."""
+    rate = round(1 / exp.plant.control_period)
+    return FPS if rate % FPS == 0 else rate
+
+
 def clip(exp, *thetas) -> tuple[np.ndarray, list]:
     """Rendered panels of each theta from the training start, side by side, and each episode's outcome."""
     steps = int(round(HORIZON_S[exp.name] / exp.plant.control_period))
-    fps = FPS if round(1 / exp.plant.control_period) % FPS == 0 else None
     panels, outcomes = [], []
     for theta in thetas:
         frames, episode = render_episode(exp.plant, exp.controller, theta, exp.start, steps, width=PANEL[0],
-                                         height=PANEL[1], fps=fps)
+                                         height=PANEL[1], fps=frame_rate(exp))
         panels.append(frames)
         outcomes.append(exp.episode_outcome(episode))
     return side_by_side(*panels), outcomes
@@ -71,9 +76,7 @@ def main(run: app.Run) -> None:
         best = int(np.argmax(h["trial_reward"][:, -1]))
         clips["media/robot.gif"] = clip(exp, imitation, h["theta"][best, -1])
     for name, (frames, outcomes) in clips.items():
-        period = exp.plant.control_period
-        fps = FPS if round(1 / period) % FPS == 0 else 1 / period
-        run.out.write_bytes(name, gif_bytes(frames, fps))
+        run.out.write_bytes(name, gif_bytes(frames, frame_rate(exp)))
         log.info("%s: %d frames, outcomes %s", name, frames.shape[0],
                  "; ".join(f"{o['outcome']} (return {o['return']:.0f})" for o in outcomes))
 

@@ -29,13 +29,19 @@ from pipeline.sweeps import discover, study, tables
 OUTPUTS = ("study.json", "table.md", "table.csv", "figure.png")
 
 
-def summarise(sweep_dir: Path, name: str, out_root: Path) -> tuple[Path, dict]:
-    """Write ``<out_root>/<name>/`` from the sweep in ``sweep_dir``; return the folder and ``study.json``."""
+def summarise(sweep_dir: Path, name: str, out_root: Path, reference_runs: Path | None = None) -> tuple[Path, dict]:
+    """Write ``<out_root>/<name>/`` from the sweep in ``sweep_dir``; return the folder and ``study.json``.
+
+    With ``reference_runs`` (the study ``best``), also the comparison with the paper's learners
+    (:func:`beside`), recorded in ``study.json`` as ``beside_paper``.
+    """
     jobs = discover.load(sweep_dir)
     swept, _ = tables.swept_keys(jobs)
     summary = study.study_summary(name, jobs, swept)
     out = Path(out_root) / name
     out.mkdir(parents=True, exist_ok=True)
+    if reference_runs is not None:
+        summary["beside_paper"] = beside(out, summary, jobs, reference_runs)
     frame = study.table(summary)
     atomic_write(out / "study.json", (json.dumps(summary, indent=1, allow_nan=False) + "\n").encode())
     atomic_write(out / "table.csv", frame.to_csv(index=False).encode())
@@ -126,21 +132,17 @@ def main(argv=None) -> int:
         print(" ".join(overrides))
         return 0
     root = Path(args.root)
-    names = args.studies or sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else args.studies
+    names = args.studies or (sorted(p.name for p in root.iterdir() if p.is_dir()) if root.is_dir() else [])
     if not names:
         print(f"error: {root} holds no study (run `make studies`)", file=sys.stderr)
         return 1
     not_ok = 0
     for name in names:
         try:
-            out, summary = summarise(root / name, name, Path(args.out))
+            out, summary = summarise(root / name, name, Path(args.out), args.beside if name == "best" else None)
         except (FileNotFoundError, ValueError) as err:
             print(f"error: study {name}: {err}", file=sys.stderr)
             return 1
-        if name == "best" and args.beside is not None:
-            jobs = discover.load(root / name)
-            summary["beside_paper"] = beside(out, summary, jobs, args.beside)
-            atomic_write(out / "study.json", (json.dumps(summary, indent=1, allow_nan=False) + "\n").encode())
         bad = [e for e in summary["jobs"] if e["status"] != "ok"]
         not_ok += len(bad)
         print(f"study {name}: {len(summary['jobs'])} jobs, {summary['ok']} ok, best {summary['best']} -> {out}")

@@ -107,3 +107,21 @@ def cartpole_imitation():
     ep = rollout(plant.batch(1), demo, theta_demo[None], np.array([[0.5, 0.05]]), 300)
     parts = [fit_zpolicy(ep.e[0, :, i], ep.applied[0, :, i], 10).policy.theta for i in range(2)]
     return plant, np.concatenate(parts)
+
+
+def copy_worktree(dest):
+    """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git); returns it."""
+    import shutil
+    import subprocess
+    from pathlib import Path
+
+    from pipeline.app import ROOT
+
+    dest = Path(dest)
+    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
+                           capture_output=True, text=True, check=True).stdout.split("\0")
+    for rel in filter(None, files):
+        if (ROOT / rel).is_file():
+            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copy2(ROOT / rel, dest / rel)
+    return dest

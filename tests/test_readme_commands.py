@@ -18,12 +18,12 @@ from __future__ import annotations
 import os
 import re
 import shlex
-import shutil
 import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
+from conftest import copy_worktree
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -143,12 +143,7 @@ def test_cheap_commands_run():
 
 def copy_of_the_repository(dest: Path) -> Path:
     """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in."""
-    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                           capture_output=True, text=True, check=True).stdout.split("\0")
-    for rel in filter(None, files):
-        if (ROOT / rel).is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / rel, dest / rel)
+    copy_worktree(dest)
     subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
     (dest / ".venv").symlink_to((ROOT / ".venv").resolve(), target_is_directory=True)
     return dest

@@ -18,11 +18,11 @@ from __future__ import annotations
 import json
 import math
 import os
-import threading
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from ._files import atomic_write
 from .controllers import SumController
 from .policy import ZPolicy, theta_to_ba
 
@@ -440,24 +440,7 @@ def write(path, record: PolicyRecord) -> None:
     (``os.replace``): readers see the old file or the new one, and a failure leaves
     no partial file. The directory must exist.
     """
-    path = os.fspath(path)
-    text = to_json(record)
-    directory, name = os.path.split(path)
-    temp = os.path.join(directory, f".{name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    # O_EXCL: never write into someone else's file; mode 0o666 lets the umask decide, as for open()
-    fd = os.open(temp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666)
-    try:
-        with os.fdopen(fd, "w", encoding="ascii", newline="\n") as f:
-            f.write(text)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(temp, path)
-    except BaseException:
-        try:
-            os.unlink(temp)
-        except FileNotFoundError:
-            pass
-        raise
+    atomic_write(path, to_json(record).encode("ascii"))
 
 
 def read(path) -> PolicyRecord:

@@ -14,12 +14,12 @@ from __future__ import annotations
 import io
 import math
 import os
-import threading
 from pathlib import Path
 
 import mujoco
 import numpy as np
 
+from ._files import atomic_write
 from .rollout import Episodes, evaluate
 
 __all__ = ["use_headless_gl", "render_episode", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
@@ -213,14 +213,4 @@ def write_gif(path, frames, fps: float) -> Path:
     if path.suffix.lower() != ".gif":
         raise ValueError(f"path must end in .gif (the only video format written; MP4 would need an encoder "
                          f"such as ffmpeg, which is not a dependency), got {str(path)!r}")
-    data = gif_bytes(frames, fps)
-    temp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    try:
-        with open(temp, "xb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(temp, path)
-    finally:
-        temp.unlink(missing_ok=True)
-    return path
+    return atomic_write(path, gif_bytes(frames, fps))

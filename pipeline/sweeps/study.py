@@ -26,11 +26,10 @@ import pandas as pd
 from omegaconf import OmegaConf
 
 from pipeline import stats
-from pipeline.metrics import collapsed
+from pipeline.metrics import THRESHOLD, collapsed
 from pipeline.sweeps.discover import Job, overrides_dict
 from pipeline.sweeps.tables import short_name
 
-THRESHOLD = -62.0  # the paper's best single run (Fig. 3)
 
 
 def setting_label(job: Job, swept: list[str]) -> str:
@@ -144,10 +143,6 @@ def study_summary(name: str, jobs: list[Job], swept: list[str], seed: int = 0) -
             "best": None if top is None else top["label"], "best_per_arm": per_family}
 
 
-def _cell_ci(s: dict) -> str:
-    return stats.format_ci(s["final"])
-
-
 def table(summary: dict) -> pd.DataFrame:
     """One row per job: label, status, final reward (mean [95% CI], median, IQM), collapse, efficiency, faults."""
     rows = []
@@ -159,7 +154,7 @@ def table(summary: dict) -> pd.DataFrame:
             reach, settle = s["efficiency"]["reach"], s["efficiency"]["settle"]
             row.update({
                 "runs": s["runs"], "trials per update": s["trials_per_update"],
-                "final mean [95% CI]": _cell_ci(s), "median": f"{s['final']['median']:.1f}",
+                "final mean [95% CI]": stats.format_ci(s["final"]), "median": f"{s['final']['median']:.1f}",
                 "IQM": f"{s['final']['iqm']:.1f}",
                 "collapsed [95% CI]": (f"{s['collapsed']['k']}/{s['collapsed']['n']} "
                                        f"[{s['collapsed']['ci_low']:.2f}, {s['collapsed']['ci_high']:.2f}]"),
