@@ -124,8 +124,23 @@ def non_finite_entries(data, prefix: str = "") -> list[str]:
     return bad
 
 
+def metrics_namespace(name: str) -> str:
+    """The one top-level key of the metrics file ``name``: its stem (``metrics/robot.json`` -> ``robot``)."""
+    return Path(name).stem
+
+
 def check_metrics(name: str, data: dict) -> None:
-    """A metrics file holds finite numbers only: raise ValueError naming every key that is not."""
+    """A metrics file holds one object under its namespace (:func:`metrics_namespace`), of finite numbers
+    only: raise ValueError naming the namespace or every key that is not finite.
+
+    The namespace keeps the files apart in DVC's views: ``dvc metrics show`` and ``dvc exp show``
+    name a column by its key path, so ``robot.reward_final_mean`` never shares a column with a
+    cart-pole metric.
+    """
+    space = metrics_namespace(name)
+    if list(data) != [space]:
+        raise ValueError(f"{name}: a metrics file holds one object under the key {space!r} (its file name), "
+                         f"got top-level keys {sorted(data)}; write it with Folder.write_metrics")
     bad = non_finite_entries(data)
     if bad:
         shown = ", ".join(bad[:8]) + (f" and {len(bad) - 8} more" if len(bad) > 8 else "")
@@ -232,10 +247,18 @@ class Folder:
             if not _kind_ok(data[field], kind):
                 raise self.corrupt(name, f"field {field!r} is not {_KIND_TEXT[kind]}")
         if pattern == "metrics/*.json":
+            space = metrics_namespace(name)
+            if list(data) != [space] or not isinstance(data[space], dict):
+                raise self.corrupt(name, f"is not one object under the key {space!r} (metrics namespaced by "
+                                         f"file name; top-level keys {sorted(data)})")
             bad = non_finite_entries(data)
             if bad:
                 raise self.corrupt(name, f"has non-finite metric(s) {', '.join(bad[:8])}")
         return data
+
+    def metrics(self, name: str) -> dict:
+        """The metrics of ``metrics/<name>.json``, without their namespace (``name``): checked as :meth:`json`."""
+        return self.json(f"metrics/{name}.json")[name]
 
     def npz(self, name: str) -> dict:
         """An .npz input, every array read (so a damaged entry shows here), its names checked against
@@ -293,6 +316,10 @@ class Folder:
         if fnmatch.fnmatch(name, "metrics/*.json"):
             check_metrics(str(self.root / name), data)
         return self.write_bytes(name, json_bytes(data))
+
+    def write_metrics(self, name: str, values: dict) -> Path:
+        """``metrics/<name>.json``: ``values`` under the namespace ``name`` (see :func:`check_metrics`)."""
+        return self.write_json(f"metrics/{name}.json", {name: values})
 
     def write_npz(self, name: str, arrays: dict) -> Path:
         return self.write_bytes(name, npz_bytes(arrays))

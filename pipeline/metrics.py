@@ -127,6 +127,17 @@ def mean_over_taken(values, method) -> float:
     return float(values[taken].mean()) if taken.any() else 0.0
 
 
+def lam_metrics(lam, method) -> dict:
+    """``{"mean_lam_log10": log10 of the mean lam}`` over the updates taken, or ``{}`` when lam was 0 throughout.
+
+    lam = alpha / (det F + 1) spans tens of orders of magnitude (the robot's is about 1e-36), which DVC's
+    views round to 0.0; its logarithm reads at any size. lam is exactly 0 when alpha is 0 (the
+    unregularised learner), and then there is no logarithm to report: the learner's alpha says why.
+    """
+    mean = mean_over_taken(lam, method)
+    return {"mean_lam_log10": float(np.log10(mean))} if mean > 0 else {}
+
+
 THRESHOLD = -62.0  # the paper's best single cart-pole run (Fig. 3): "trials to reach" counts to it
 PAPER_TRIALS = {"paper": 5800, "riedmiller": 5050}  # trials the paper and Riedmiller et al. needed
 

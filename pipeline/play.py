@@ -1,7 +1,12 @@
 """Watch a controller: one noise-free episode of a policy, its return and outcome, and optionally a GIF.
 
-``python -m pipeline.play --policy SOURCE [--exp NAME] [--run R] [--update U] [--start x,angle]
-[--horizon N] [--video out.gif] [--size 320x240] [--fps F] [--override KEY=VALUE ...]``
+``python -m pipeline.play policy=SOURCE [exp=NAME] [run=R] [update=U] [start=[x,angle]] [horizon=N]
+[video=out.gif] [size=320x240] [fps=F] [KEY=VALUE ...]``
+
+Arguments read as a Hydra app's do: ``key=value``, where the keys above are play's own and every other
+``key=value`` (or ``+key=value``, ``~key``) is a config override as for any stage
+(``policy.sigma=2``, ``robot.plant.capture_rule=proximity``). The same as flags: ``--policy SOURCE``,
+``--video out.gif``, ``--start x,angle``, ..., ``--override KEY=VALUE ...``.
 
 SOURCE is one of
 
@@ -25,8 +30,9 @@ outcome and the task's times (``Experiment.episode_outcome``), and with ``--vide
 frame count, pixel size and bytes (:mod:`zpolicy.render`; one frame per control step unless
 ``--fps`` asks for fewer; refused if the file exists).
 
-A plain command, not a Hydra app: it is no DVC stage and writes nothing a stage reads, and its
-arguments (a policy source, a start, a video) belong to no stage's config. A mistake in the
+It is no DVC stage and writes nothing a stage reads: it composes ``conf/`` with Hydra's compose API
+(and so writes no Hydra run directory), and its own keys (a policy source, a start, a video) belong to
+no stage's config. A mistake in the
 arguments or the config is one line ``error: ...`` and exit status 2; a missing or unreadable
 input, or a failure while running, one line ``error: play: ...`` and exit status 1.
 """
@@ -69,8 +75,34 @@ def parser() -> argparse.ArgumentParser:
     return p
 
 
+PLAY_KEYS = ("policy", "exp", "run", "update", "start", "horizon", "video", "size", "fps")
+
+
+def hydra_style(argv: list[str]) -> list[str]:
+    """``argv`` with Hydra-style arguments as flags: ``video=out.gif`` -> ``--video out.gif`` for play's own
+    keys (:data:`PLAY_KEYS`; ``start=[0.5,0.05]`` -> ``--start 0.5,0.05``), any other ``key=value``,
+    ``+key=value`` or ``~key`` -> ``--override ...``. Flags and their values pass unchanged."""
+    out: list[str] = []
+    flag_value = False  # the previous token was a flag that takes a value
+    for token in argv:
+        if flag_value or token.startswith("-"):
+            out.append(token)
+            flag_value = token.startswith("--") and "=" not in token and token not in ("--help",)
+            continue
+        key, eq, value = token.partition("=")
+        if eq and key in PLAY_KEYS:
+            if key == "start":
+                value = value.strip().removeprefix("[").removesuffix("]")
+            out += [f"--{key}", value]
+        elif eq or token.startswith("~"):
+            out += ["--override", token]
+        else:
+            out.append(token)  # argparse names it
+    return out
+
+
 def main(argv=None) -> None:
-    args = parser().parse_args(argv)
+    args = parser().parse_args(hydra_style(sys.argv[1:] if argv is None else list(argv)))
     try:
         for line in play(args):
             print(line, flush=True)

@@ -24,7 +24,7 @@ def main(run: app.Run) -> None:
     variant, _ = exp.learner(run.config.variant)
     inputs = run.require_inputs("the learner's history and the generalisation test")
     result = exp.references(inputs.npz(f"train/{variant}/history.npz"), inputs.json("generalise.json"), variant)
-    run.out.write_json("metrics/references.json", result)
+    run.out.write_metrics("references", result)
     log.info("from the training start: LQR %.0f, best static gain %.0f (%s), learned best %.0f, median %.0f, worst "
              "%.0f", result["lqr"]["return"], result["static_gain"]["return"],
              ", ".join(f"{k:.1f}" for k in result["static_gain"]["gains"]), result["learned"]["best"]["return"],

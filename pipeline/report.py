@@ -238,8 +238,8 @@ def analysis_section(an: dict) -> list:
 
 
 def build(inputs: Folder, params: dict) -> str:
-    cp = inputs.json("metrics/cartpole.json")
-    rb = inputs.json("metrics/robot.json")
+    cp = inputs.metrics("cartpole")
+    rb = inputs.metrics("robot")
     reg, unreg = cp["regularised"], cp["unregularised"]
     n_trials = cp["trials_per_update"] * cp["updates"]
     faster = (rb["intercept_time_initial_s"] - rb["intercept_time_final_s"]
@@ -301,10 +301,10 @@ def build(inputs: Folder, params: dict) -> str:
                 "the most force against the +-10 N limit."]
     out += ["", f"Robot: each update also runs {rb['line_search_rollouts_per_update']} line-search rollouts "
             f"(the paper's \"three gradients\"). With {rb['trials_per_update']} trials for 7 parameters F has full "
-            f"rank and the paper's lam = alpha / (det F + 1) is {rb['mean_lam']:.2g} on average: the robot's "
+            f"rank and the paper's lam = alpha / (det F + 1) is 10^{rb['mean_lam_log10']:.1f} on average: the robot's "
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Statistics", ""] + statistics_section(cp, rb)
-    out += ["## References for the learned reward", ""] + references_section(inputs.json("metrics/references.json"))
+    out += ["## References for the learned reward", ""] + references_section(inputs.metrics("references"))
     out += ["## Clips", "",
             "![cart-pole: imitation, best regularised run](media/cartpole_reg.gif) "
             "![cart-pole: worst unregularised run](media/cartpole_unreg.gif) "
@@ -321,7 +321,7 @@ def build(inputs: Folder, params: dict) -> str:
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
-    out += ["## Control analysis", ""] + analysis_section(inputs.json("metrics/analysis.json"))
+    out += ["## Control analysis", ""] + analysis_section(inputs.metrics("analysis"))
     out += ["## Studies", ""] + studies_section(inputs.root / "studies")
     out += ["## Beyond the paper's settings", ""] + best_section(inputs.root / "studies")
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "

@@ -196,13 +196,27 @@ def test_a_file_outside_the_pipeline_gets_a_generic_hint(tmp_path):
 
 def test_a_non_finite_metric_is_an_error_when_written_and_when_read(tmp_path):
     out = Folder(tmp_path, declared=["metrics/cartpole.json"])
-    with pytest.raises(ValueError, match=r"reg\.reward_final_mean.*not finite"):
-        out.write_json("metrics/cartpole.json", {"reg": {"reward_final_mean": math.nan, "runs": 2}})
+    with pytest.raises(ValueError, match=r"cartpole\.reg\.reward_final_mean.*not finite"):
+        out.write_metrics("cartpole", {"reg": {"reward_final_mean": math.nan, "runs": 2}})
     assert not (tmp_path / "metrics/cartpole.json").exists()
     (tmp_path / "metrics").mkdir(exist_ok=True)
-    (tmp_path / "metrics/robot.json").write_text('{"a": 1, "b": [1, null]}')
-    with pytest.raises(CorruptFileError, match=r"non-finite metric\(s\) b\.1"):
-        Folder(tmp_path).json("metrics/robot.json")
+    (tmp_path / "metrics/robot.json").write_text('{"robot": {"a": 1, "b": [1, null]}}')
+    with pytest.raises(CorruptFileError, match=r"non-finite metric\(s\) robot\.b\.1"):
+        Folder(tmp_path).metrics("robot")
+
+
+def test_metrics_are_namespaced_by_file_name_when_written_and_when_read(tmp_path):
+    """dvc metrics show / exp show name a column by its key path: robot.json's keys start with robot."""
+    out = Folder(tmp_path, declared=["metrics/robot.json", "metrics/cartpole.json"])
+    with pytest.raises(ValueError, match=r"one object under the key 'cartpole'"):
+        out.write_json("metrics/cartpole.json", {"reward_final_mean": -50.0})
+    out.write_metrics("robot", {"reward_final_mean": -112.0, "statistics": {"n": 3}})
+    assert json.loads((tmp_path / "metrics/robot.json").read_text()) == {
+        "robot": {"reward_final_mean": -112.0, "statistics": {"n": 3}}}
+    assert Folder(tmp_path).metrics("robot") == {"reward_final_mean": -112.0, "statistics": {"n": 3}}
+    (tmp_path / "metrics/cartpole.json").write_text('{"reward_final_mean": -50.0}')  # written before namespacing
+    with pytest.raises(CorruptFileError, match=r"cartpole\.json is not one object under the key 'cartpole'"):
+        Folder(tmp_path).metrics("cartpole")
 
 
 @pytest.mark.slow

@@ -234,6 +234,24 @@ def test_play_with_a_video(cart, capsys, tmp_path):
     assert float(out["return"]) == _evaluate(exp, initial["theta"], 10)
 
 
+def test_play_takes_hydra_style_arguments(cart, capsys, tmp_path):
+    """``policy=... video=... start=[...]`` as the issue writes them, the same episode as the flags."""
+    exp, initial = cart
+    path = tmp_path / "initial.json"
+    path.write_bytes(json_bytes(initial))
+    video = tmp_path / "clip.gif"
+    out = _play(capsys, f"policy={path}", "horizon=10", f"video={video}", "size=64x48", "start=[0.5,0.05]")
+    assert out["video"].startswith(f"{video} (11 frames, 64x48")
+    assert float(out["return"]) == _evaluate(exp, initial["theta"], 10, start=[0.5, 0.05])
+    assert play.hydra_style(["policy=a.json", "policy.sigma=2", "+x=1", "~y", "--run", "3", "video=v.gif"]) == [
+        "--policy", "a.json", "--override", "policy.sigma=2", "--override", "+x=1", "--override", "~y",
+        "--run", "3", "--video", "v.gif"]
+    with pytest.raises(SystemExit) as exit_info:  # a config override in Hydra's form is checked as a stage's
+        play.main([f"policy={path}", "learner.alpha=abc"])
+    assert exit_info.value.code == 2
+    assert capsys.readouterr().err.startswith("error: cartpole.learners.reg.alpha (given as learner.alpha)")
+
+
 def test_play_a_history_a_job_directory_and_a_policy_file(cart, capsys, tmp_path):
     exp, initial = cart
     learner = dataclasses.replace(exp.learner()[1], updates=1, trials_per_update=4, horizon=40)

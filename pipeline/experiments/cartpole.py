@@ -310,7 +310,7 @@ class CartPoleExperiment(Experiment):
                                            ((g.positions.low, g.positions.high), (g.angles.low, g.angles.high)))
         out.write_figure("figures/analysis_roa.png", fig)
         figures.close(fig)
-        out.write_json("metrics/analysis.json", summary)
+        out.write_metrics("analysis", summary)
         return summary
 
     def render(self, inputs, out) -> dict:
@@ -352,7 +352,7 @@ class CartPoleExperiment(Experiment):
         if "reg" in hist and "unreg" in hist:  # the paper's comparison, on the final rewards
             result["reg_vs_unreg"] = metrics.comparison(hist["reg"]["eval_reward"][:, -1],
                                                         hist["unreg"]["eval_reward"][:, -1])
-        out.write_json("metrics/cartpole.json", result)
+        out.write_metrics("cartpole", result)
         return result
 
 
@@ -380,7 +380,7 @@ def learner_metrics(h: dict, gen: dict | None, horizon: int, trials_per_update: 
         "runs_ending_below_initial": int(metrics.below_start(ev).sum()),
         "runs_failing_at_end": int(np.sum(h["eval_failed"][:, -1])),
         "mean_step_norm": metrics.mean_over_taken(h["step_norm"], h["method"]),
-        "mean_lam": metrics.mean_over_taken(h["lam"], h["method"]),
+        **metrics.lam_metrics(h["lam"], h["method"]),
         "max_rank": int(h["rank"].max()) if h["rank"].size else 0,
         "guard_events": int((h["guard"] > 0).sum()),
         **metrics.learning_faults(h),

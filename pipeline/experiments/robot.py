@@ -183,7 +183,7 @@ class RobotExperiment(Experiment):
             "imitation_rms_free_run": initial["policies"][0]["rms_free_run"],
             "imitation_spectral_radius": initial["policies"][0]["spectral_radius"],
             "guard_events": int((h["guard"] > 0).sum()),
-            "mean_lam": metrics.mean_over_taken(h["lam"], h["method"]),
+            **metrics.lam_metrics(h["lam"], h["method"]),
             "line_search_rollouts_per_update": search,
             **metrics.learning_faults(h),
         }
@@ -192,7 +192,7 @@ class RobotExperiment(Experiment):
         per_seed = np.array([np.nanmean(row) if np.any(np.isfinite(row)) else episode_s for row in times])
         result["statistics"] = {**metrics.summary_metrics("reward_final", trial_reward[:, -1]),
                                 **metrics.summary_metrics("intercept_time_final_s", per_seed)}
-        out.write_json("metrics/robot.json", result)
+        out.write_metrics("robot", result)
         return result
 
 
