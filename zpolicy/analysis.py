@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import linalg
 
 from .analysis_linear import (
@@ -49,7 +50,8 @@ def _check_theta(controller: SumController, theta) -> np.ndarray:
     return theta
 
 
-def spectral_radius_gradient(plant_ss: control.StateSpace, controller: SumController, theta):
+def spectral_radius_gradient(plant_ss: control.StateSpace, controller: SumController,
+                             theta: ArrayLike) -> tuple[float, np.ndarray]:
     """Closed-loop spectral radius rho(theta) and its gradient from the dominant eigenvalue's sensitivity.
 
     Parameters
@@ -95,7 +97,7 @@ def spectral_radius_gradient(plant_ss: control.StateSpace, controller: SumContro
     return rho, np.real(np.conj(lam[i]) * dlam) / rho
 
 
-def destabilising_change(plant_ss: control.StateSpace, controller: SumController, theta,
+def destabilising_change(plant_ss: control.StateSpace, controller: SumController, theta: ArrayLike,
                          tol: float = 1e-9) -> dict:
     """Smallest parameter change along the most sensitive direction that puts rho(theta) on 1.
 
@@ -146,7 +148,7 @@ def destabilising_change(plant_ss: control.StateSpace, controller: SumController
         return result
     direction = (-grad if crossed else grad) / slope
 
-    def past(s):
+    def past(s: np.ndarray) -> np.ndarray:
         r = closed_loop_spectral_radius(plant_ss, controller, theta + np.multiply.outer(s, direction))
         return r < 1.0 if crossed else r >= 1.0
 
@@ -173,7 +175,7 @@ def destabilising_change(plant_ss: control.StateSpace, controller: SumController
     return result
 
 
-def step_components(direction, steps) -> np.ndarray:
+def step_components(direction: ArrayLike, steps: ArrayLike) -> np.ndarray:
     """Component of each step along a direction: steps @ direction / |direction|.
 
     Parameters

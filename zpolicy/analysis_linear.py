@@ -11,8 +11,10 @@ from __future__ import annotations
 import control
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .controllers import SumController
+from .plants.cartpole import CartPole
 from .policy import theta_to_ba
 
 __all__ = [
@@ -21,7 +23,7 @@ __all__ = [
 ]
 
 
-def linearise_plant(plant, eps: float = 1e-6) -> control.StateSpace:
+def linearise_plant(plant: CartPole, eps: float = 1e-6) -> control.StateSpace:
     """Discrete-time linearisation of the MuJoCo cart-pole at upright rest over one control period.
 
     Parameters
@@ -99,7 +101,7 @@ def _check_dt(dt) -> float:
     return float(dt)
 
 
-def policy_ss(controller: SumController, theta, dt: float) -> control.StateSpace:
+def policy_ss(controller: SumController, theta: ArrayLike, dt: float) -> control.StateSpace:
     """The controller as one discrete state-space system from e = (e_1 .. e_k) to u = sum_i R_i(e_i).
 
     Parameters
@@ -146,7 +148,7 @@ def _check_plant(plant_ss, n_inputs: int):
     return A, B, C, dt
 
 
-def closed_loop(plant_ss: control.StateSpace, controller: SumController, theta) -> control.StateSpace:
+def closed_loop(plant_ss: control.StateSpace, controller: SumController, theta: ArrayLike) -> control.StateSpace:
     """The linear closed loop as the rollouts connect it, from a disturbance on u to y.
 
     Parameters
@@ -199,7 +201,7 @@ def _controller_matrices(controller: SumController, thetas: np.ndarray):
     return Ac, Bc, Cc, Dc
 
 
-def closed_loop_matrix(plant_ss: control.StateSpace, controller: SumController, thetas) -> np.ndarray:
+def closed_loop_matrix(plant_ss: control.StateSpace, controller: SumController, thetas: ArrayLike) -> np.ndarray:
     """The closed-loop state matrix of :func:`closed_loop` for every row of ``thetas``, built with numpy.
 
     Parameters
@@ -243,7 +245,8 @@ def _radius(matrices: np.ndarray) -> np.ndarray:
     return np.abs(np.linalg.eigvals(matrices)).max(axis=-1)
 
 
-def closed_loop_spectral_radius(plant_ss: control.StateSpace, controller: SumController, thetas) -> np.ndarray:
+def closed_loop_spectral_radius(plant_ss: control.StateSpace, controller: SumController,
+                                thetas: ArrayLike) -> np.ndarray:
     """Largest closed-loop pole magnitude for every row of ``thetas``.
 
     Parameters
@@ -268,7 +271,7 @@ def closed_loop_spectral_radius(plant_ss: control.StateSpace, controller: SumCon
     return _radius(closed_loop_matrix(plant_ss, controller, thetas))
 
 
-def lqr_closed_loop_spectral_radius(plant_ss: control.StateSpace, K) -> float:
+def lqr_closed_loop_spectral_radius(plant_ss: control.StateSpace, K: ArrayLike) -> float:
     """Largest pole magnitude of A - B K: full-state feedback u = -K s on the plant's state.
 
     Parameters

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import control
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import optimize
 
 from .analysis_linear import _check_plant, policy_ss
@@ -14,7 +15,7 @@ __all__ = ["loop_gain", "loop_margins", "lqr_loop_margins", "margins_of_loop"]
 N_FREQUENCIES = 2001
 
 
-def loop_gain(plant_ss: control.StateSpace, controller: SumController, theta) -> control.StateSpace:
+def loop_gain(plant_ss: control.StateSpace, controller: SumController, theta: ArrayLike) -> control.StateSpace:
     """L(z) = K(z) P(z): the SISO loop from the plant input u back to the controller output.
 
     ``K`` is the controller from its inputs e to u (:func:`policy_ss`); with e = -y the
@@ -55,7 +56,7 @@ def _roots(f, w: np.ndarray, values: np.ndarray) -> np.ndarray:
                      for i in cells])
 
 
-def margins_of_loop(L) -> dict:
+def margins_of_loop(L: control.StateSpace | control.TransferFunction) -> dict:
     """Gain, phase, delay and disk margins of a discrete SISO loop gain L, negative feedback 1 + L.
 
     Parameters
@@ -175,7 +176,7 @@ def margins_of_loop(L) -> dict:
     }
 
 
-def loop_margins(plant_ss: control.StateSpace, controller: SumController, theta) -> dict:
+def loop_margins(plant_ss: control.StateSpace, controller: SumController, theta: ArrayLike) -> dict:
     """Margins of the z-policy loop broken at the plant input, L = K P (:func:`loop_gain`).
 
     Parameters
@@ -193,7 +194,7 @@ def loop_margins(plant_ss: control.StateSpace, controller: SumController, theta)
     return margins_of_loop(loop_gain(plant_ss, controller, theta))
 
 
-def lqr_loop_margins(plant_ss: control.StateSpace, K) -> dict:
+def lqr_loop_margins(plant_ss: control.StateSpace, K: ArrayLike) -> dict:
     """Margins of full-state feedback u = -K s at the plant input: L(z) = K (zI - A)^-1 B.
 
     Parameters

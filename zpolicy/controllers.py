@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import signal
 
 from .exploration import check_mode, lagged_score_sums, mean_gradient_output, regressor_rows, score
@@ -35,7 +36,7 @@ class SumController:
         mu_i + eps_i; u = sum_i (mu_i + eps_i).
     """
 
-    degrees: tuple
+    degrees: tuple[int, ...]
     sigma: float
     mode: str = "output"
 
@@ -56,7 +57,7 @@ class SumController:
         return len(self.degrees)
 
     @property
-    def sizes(self) -> tuple:
+    def sizes(self) -> tuple[int, ...]:
         return tuple(2 * d - 1 for d in self.degrees)
 
     @property
@@ -68,7 +69,7 @@ class SumController:
         """Noise samples per step: 1 in ``output`` mode, one per filter in ``state`` mode."""
         return 1 if self.mode == "output" else self.n_inputs
 
-    def split(self, theta) -> list:
+    def split(self, theta: ArrayLike) -> list[np.ndarray]:
         """Per-filter slices of theta, shape (..., n_params) -> list of (..., size_i)."""
         theta = np.asarray(theta, dtype=float)
         if theta.shape[-1] != self.n_params:
@@ -76,15 +77,15 @@ class SumController:
         edges = np.cumsum((0,) + self.sizes)
         return [theta[..., edges[i] : edges[i + 1]] for i in range(self.n_inputs)]
 
-    def policies(self, theta) -> list:
+    def policies(self, theta: ArrayLike) -> list[ZPolicy]:
         return [ZPolicy(t, d) for t, d in zip(self.split(theta), self.degrees)]
 
-    def spectral_radius(self, theta) -> np.ndarray:
+    def spectral_radius(self, theta: ArrayLike) -> np.ndarray:
         """Largest pole magnitude over the filters, per row of theta (..., n_params) -> (...)."""
         radii = [spectral_radius(theta_to_ba(t, d)[1]) for t, d in zip(self.split(theta), self.degrees)]
         return np.max(np.stack(radii, axis=0), axis=0)
 
-    def start(self, theta) -> "ControllerRun":
+    def start(self, theta: ArrayLike) -> ControllerRun:
         """Closed-loop state machines for N trials with per-trial theta (N, n_params).
 
         When every z-policy has the same degree m > 1 the k machines run as one stacked
@@ -96,7 +97,8 @@ class SumController:
             return FusedRun(self, filters)
         return ControllerRun(self, filters)
 
-    def scores(self, theta, e, noise, applied=None, alive=None) -> np.ndarray:
+    def scores(self, theta: ArrayLike, e: ArrayLike, noise: ArrayLike, applied: ArrayLike | None = None,
+               alive: ArrayLike | None = None) -> np.ndarray:
         """grad log pi per step of recorded episodes that share one theta.
 
         Parameters
@@ -133,7 +135,8 @@ class SumController:
         return np.concatenate(parts, axis=-1)
 
 
-    def score_sums(self, thetas, e, noise, applied=None, alive=None) -> np.ndarray:
+    def score_sums(self, thetas: ArrayLike, e: ArrayLike, noise: ArrayLike, applied: ArrayLike | None = None,
+                   alive: ArrayLike | None = None) -> np.ndarray:
         """psi_n = sum_t grad log pi of recorded episodes, in groups that share one theta.
 
         Bit for bit ``scores(thetas[g], e[g], ...).sum(axis=1)`` for every group g, without the
@@ -203,11 +206,11 @@ class SumController:
 class ControllerRun:
     """Running state machines of a :class:`SumController` for N trials."""
 
-    def __init__(self, controller: SumController, filters: list):
+    def __init__(self, controller: SumController, filters: list[BatchedFilter]):
         self.controller = controller
         self.filters = filters
 
-    def step(self, e, noise=None):
+    def step(self, e: np.ndarray, noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Advance one step.
 
         Parameters
@@ -247,7 +250,7 @@ class FusedRun(ControllerRun):
     same order, so the outputs are bit for bit those of the k separate machines.
     """
 
-    def __init__(self, controller: SumController, filters: list):
+    def __init__(self, controller: SumController, filters: list[BatchedFilter]):
         super().__init__(controller, filters)
         # delay-major layout (m-1, N, k): every operand of a step is one contiguous block
         b = np.stack([f.b for f in filters], axis=-1)  # (N, m, k)
@@ -259,7 +262,7 @@ class FusedRun(ControllerRun):
         self._spare, self._product = np.zeros(self.b_rest.shape), np.zeros(self.b_rest.shape)
         self._state_mode = controller.mode == "state"
 
-    def step(self, e, noise=None):
+    def step(self, e: np.ndarray, noise: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         e = np.asarray(e, dtype=float)
         state = self.state
         mu = self.b0 * e

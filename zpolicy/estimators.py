@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = [
     "ENACResult",
@@ -239,7 +240,8 @@ def _rank_and_cond(F: np.ndarray) -> tuple[int, float]:
     return rank, float(np.inf if np.isnan(cond) else cond)
 
 
-def enac(dlogpi, rewards, *, baseline: str = "constant", alpha: float = 0.01, regulariser: str = "paper") -> ENACResult:
+def enac(dlogpi: ArrayLike, rewards: ArrayLike, *, baseline: str = "constant", alpha: float = 0.01,
+         regulariser: str = "paper") -> ENACResult:
     """Episodic natural actor-critic gradient, optionally regularised.
 
     Parameters
@@ -392,7 +394,7 @@ def _enac(dlogpi, rewards, baseline, alpha, regulariser, overflow) -> ENACResult
     return ENACResult(w, base, lam, cond, rank, method, regulariser, float(alpha), quad)
 
 
-def reinforce(dlogpi, rewards) -> ReinforceResult:
+def reinforce(dlogpi: ArrayLike, rewards: ArrayLike) -> ReinforceResult:
     """REINFORCE gradient with the per-component optimal baseline (eq. 16, 20, 24).
 
     Parameters

@@ -18,6 +18,7 @@ In both modes grad log pi(u_t) = eps_t / sigma^2 * d mu_t / d theta (eq. 48).
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import signal
 
 from .policy import theta_to_ba
@@ -52,7 +53,7 @@ def _shift(x: np.ndarray, k: int) -> np.ndarray:
     return out
 
 
-def mean_gradient_output(theta, degree: int, e) -> tuple[np.ndarray, np.ndarray]:
+def mean_gradient_output(theta: ArrayLike, degree: int, e: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Noise-free output mu and its exact gradient d mu / d theta (``output`` mode).
 
     Parameters
@@ -88,7 +89,7 @@ def mean_gradient_output(theta, degree: int, e) -> tuple[np.ndarray, np.ndarray]
     return mu, dmu
 
 
-def regressor_rows(e, fed_back, degree: int) -> np.ndarray:
+def regressor_rows(e: ArrayLike, fed_back: ArrayLike, degree: int) -> np.ndarray:
     """Regressor rows x_t of eq. 57 (``state`` mode gradient, teacher forcing).
 
     Parameters
@@ -117,18 +118,18 @@ def regressor_rows(e, fed_back, degree: int) -> np.ndarray:
     return rows
 
 
-def mean_output(theta, degree: int, e) -> np.ndarray:
+def mean_output(theta: ArrayLike, degree: int, e: ArrayLike) -> np.ndarray:
     """Noise-free mean of the ``output`` mode: ``lfilter(b, a, e)``."""
     b, a = theta_to_ba(theta, degree)
     return signal.lfilter(b, a, np.asarray(e, dtype=float), axis=-1)
 
 
-def mean_state(theta, degree: int, e, applied) -> np.ndarray:
+def mean_state(theta: ArrayLike, degree: int, e: ArrayLike, applied: ArrayLike) -> np.ndarray:
     """Mean of the ``state`` mode given the applied outputs: ``regressor_rows @ theta``."""
     return regressor_rows(e, applied, degree) @ np.asarray(theta, dtype=float)
 
 
-def score(eps, sigma, dmu, alive=None) -> np.ndarray:
+def score(eps: ArrayLike, sigma: float, dmu: ArrayLike, alive: ArrayLike | None = None) -> np.ndarray:
     """Per-step score grad log pi = eps / sigma^2 * d mu / d theta (eq. 48).
 
     Parameters
@@ -159,7 +160,7 @@ def score(eps, sigma, dmu, alive=None) -> np.ndarray:
     return out
 
 
-def lagged_score_sums(c, sources, degree: int) -> np.ndarray:
+def lagged_score_sums(c: ArrayLike, sources: tuple[ArrayLike, ArrayLike], degree: int) -> np.ndarray:
     """psi = sum_t c_t * x_t over an episode, x_t the lagged rows of eq. 57, without the rows.
 
     Parameters
@@ -205,7 +206,8 @@ def lagged_score_sums(c, sources, degree: int) -> np.ndarray:
     return out
 
 
-def gaussian_log_likelihood(actions, mu, sigma, alive=None) -> np.ndarray:
+def gaussian_log_likelihood(actions: ArrayLike, mu: ArrayLike, sigma: float,
+                            alive: ArrayLike | None = None) -> np.ndarray:
     """log prod_t N(actions_t; mu_t, sigma^2) per trial, over the last axis (eq. 45)."""
     r = (np.asarray(actions, float) - np.asarray(mu, float)) / sigma
     ll = -0.5 * r**2 - np.log(sigma) - 0.5 * np.log(2 * np.pi)

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import warnings
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .exploration import regressor_rows
 from .policy import ZPolicy
@@ -73,7 +75,8 @@ def _segments(e, a):
     return out
 
 
-def fit_zpolicy(e, a, degree: int, ridge: float = 0.0, *, rcond: float | None = None) -> ImitationResult:
+def fit_zpolicy(e: ArrayLike | Sequence[ArrayLike], a: ArrayLike | Sequence[ArrayLike], degree: int,
+                ridge: float = 0.0, *, rcond: float | None = None) -> ImitationResult:
     """Fit a z-policy to a demonstration by teacher-forced least squares.
 
     Parameters

@@ -13,16 +13,18 @@ import concurrent.futures as cf
 import enum
 import multiprocessing as mp
 import os
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import streams as _streams
 from .controllers import SumController
 from .estimators import enac, reinforce
 from .learner_config import LearnerConfig
 from .lifeline import watch_parent
+from .plants.base import Plant
 from .rollout import rollout
 
 # LearnerConfig lives in its own module (the settings, validated once) and is part of this API.
@@ -39,7 +41,7 @@ SKIPPED_OVERFLOW = "overflow"  # the estimate or the step overflowed (FloatingPo
 SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW)
 
 
-def is_skipped(method) -> np.ndarray:
+def is_skipped(method: ArrayLike) -> np.ndarray:
     """Which updates were skipped, from ``History.method`` (an array of str)."""
     return np.isin(np.asarray(method), SKIPPED)
 
@@ -161,7 +163,7 @@ class History:
         return {f.name: getattr(self, f.name) for f in fields(self)}
 
     @classmethod
-    def from_arrays(cls, arrays: Mapping) -> "History":
+    def from_arrays(cls, arrays: Mapping[str, ArrayLike]) -> History:
         """The history from a mapping of field name -> array (e.g. a loaded ``.npz``).
 
         Raises
@@ -189,7 +191,7 @@ class History:
         return cls(**out)
 
     @classmethod
-    def concatenate(cls, parts) -> "History":
+    def concatenate(cls, parts: Iterable[History]) -> History:
         """Histories of disjoint runs (same updates) joined along the run axis, in the given order."""
         parts = list(parts)
         if not parts:
@@ -197,7 +199,7 @@ class History:
         return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts], axis=0) for f in fields(cls)})
 
 
-def seed_streams(root_seed: int, seed_index: int) -> dict:
+def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generator]:
     """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``.
 
     The three children of ``streams.sequence(root_seed, "learning", seed_index)``.
@@ -210,8 +212,8 @@ def seed_streams(root_seed: int, seed_index: int) -> dict:
     }
 
 
-def propose_step(controller: SumController, theta, gradient, cfg: LearnerConfig, scale: float = 1.0,
-                 fisher_quadratic: float = float("nan")):
+def propose_step(controller: SumController, theta: ArrayLike, gradient: ArrayLike, cfg: LearnerConfig,
+                 scale: float = 1.0, fisher_quadratic: float = float("nan")) -> tuple[np.ndarray, float, GuardEvent]:
     """theta + step with the cap and the stability guard applied.
 
     Returns
@@ -322,8 +324,9 @@ def _tile(a, reps):
     return np.repeat(np.asarray(a, float)[None], reps, axis=0)
 
 
-def train(plant, controller: SumController, theta0, start, cfg: LearnerConfig, root_seed: int,
-          seed_indices, nthread: int = 1, progress: bool = False, position: int = 0) -> History:
+def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike, cfg: LearnerConfig,
+          root_seed: int, seed_indices: Iterable[int], nthread: int = 1, progress: bool = False,
+          position: int = 0) -> History:
     """Run independent learning experiments in lockstep.
 
     Parameters
@@ -493,8 +496,9 @@ def _worker(args):
     return train(*args[:-3], nthread=args[-3], progress=args[-2], position=args[-1])
 
 
-def train_parallel(plant, controller, theta0, start, cfg: LearnerConfig, root_seed: int, seed_indices,
-                   workers: int = 2, progress: bool = False) -> History:
+def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
+                   cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
+                   progress: bool = False) -> History:
     """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
 
     The result equals a single-process :func:`train` of the same seeds, since every

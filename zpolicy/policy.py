@@ -8,9 +8,14 @@ inverse :func:`ba_to_theta`); everything else works on ``b, a``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import signal
+
+if TYPE_CHECKING:  # python-control is the optional `analysis` extra, imported by to_tf only
+    import control
 
 __all__ = [
     "ZPolicy",
@@ -48,7 +53,7 @@ def _check_theta(theta, degree: int) -> np.ndarray:
     return theta
 
 
-def theta_to_ba(theta, degree: int) -> tuple[np.ndarray, np.ndarray]:
+def theta_to_ba(theta: ArrayLike, degree: int) -> tuple[np.ndarray, np.ndarray]:
     """Convert the paper's theta (eq. 55) into ``lfilter`` coefficients.
 
     Parameters
@@ -83,7 +88,7 @@ def theta_to_ba(theta, degree: int) -> tuple[np.ndarray, np.ndarray]:
     return b, a
 
 
-def ba_to_theta(b, a) -> np.ndarray:
+def ba_to_theta(b: ArrayLike, a: ArrayLike) -> np.ndarray:
     """Inverse of :func:`theta_to_ba`; ``a[..., 0]`` must be 1 and ``len(b) == len(a)``."""
     b = np.asarray(b, dtype=float)
     a = np.asarray(a, dtype=float)
@@ -99,7 +104,7 @@ def ba_to_theta(b, a) -> np.ndarray:
     return theta
 
 
-def spectral_radius(a) -> np.ndarray:
+def spectral_radius(a: ArrayLike) -> np.ndarray:
     """Largest pole magnitude of each denominator ``a`` (shape (..., m)); 0 for m == 1."""
     a = np.asarray(a, dtype=float)
     if a.ndim < 1:
@@ -171,11 +176,11 @@ class ZPolicy:
     def a(self) -> np.ndarray:
         return theta_to_ba(self.theta, self.degree)[1]
 
-    def with_theta(self, theta) -> "ZPolicy":
+    def with_theta(self, theta: ArrayLike) -> ZPolicy:
         """A new policy of the same degree with parameters ``theta``."""
         return ZPolicy(theta, self.degree)
 
-    def filter(self, e, axis: int = -1) -> np.ndarray:
+    def filter(self, e: ArrayLike, axis: int = -1) -> np.ndarray:
         """Output for input ``e`` along ``axis`` from zero initial state, ``lfilter(b, a, e)``."""
         e = np.asarray(e, dtype=float)
         return signal.lfilter(self.b, self.a, e, axis=axis)
@@ -204,7 +209,7 @@ class ZPolicy:
         # dlti takes coefficients in descending powers of z; b, a padded to equal length are.
         return signal.dlti(self.b, self.a, dt=dt)
 
-    def to_tf(self, dt: float):
+    def to_tf(self, dt: float) -> control.TransferFunction:
         """The policy as a python-control ``TransferFunction`` with sampling time ``dt``."""
         import control
 
@@ -237,7 +242,7 @@ class BatchedFilter:
     degree : int
     """
 
-    def __init__(self, theta, degree: int):
+    def __init__(self, theta: ArrayLike, degree: int):
         theta = _check_theta(np.atleast_2d(theta), degree)
         if theta.ndim != 2:
             raise ValueError(f"theta must be (n_trials, n_params), got shape {theta.shape}")
@@ -246,21 +251,21 @@ class BatchedFilter:
         self.n_trials = theta.shape[0]
         self.state = np.zeros((self.n_trials, max(self.degree - 1, 0)))
 
-    def reset(self, mask=None) -> None:
+    def reset(self, mask: ArrayLike | None = None) -> None:
         """Zero the state of all trials, or of those where ``mask`` is true."""
         if mask is None:
             self.state[:] = 0.0
         else:
             self.state[np.asarray(mask, bool)] = 0.0
 
-    def output(self, x) -> np.ndarray:
+    def output(self, x: ArrayLike) -> np.ndarray:
         """Noise-free output y(t) for input x(t), shape (n_trials,); the state is unchanged."""
         x = np.asarray(x, dtype=float)
         if self.degree == 1:
             return self.b[:, 0] * x
         return self.b[:, 0] * x + self.state[:, 0]
 
-    def advance(self, x, y_feedback) -> None:
+    def advance(self, x: ArrayLike, y_feedback: ArrayLike) -> None:
         """Shift the state after input x(t), feeding back ``y_feedback`` as output y(t)."""
         if self.degree == 1:
             return
@@ -271,7 +276,7 @@ class BatchedFilter:
         new[:, :-1] += s[:, 1:]
         self.state = new
 
-    def step(self, x) -> np.ndarray:
+    def step(self, x: ArrayLike) -> np.ndarray:
         """One noise-free step: ``y = output(x)``, then ``advance(x, y)``; returns y."""
         y = self.output(x)
         self.advance(x, y)

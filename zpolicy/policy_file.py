@@ -18,13 +18,20 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
+from scipy import signal
 
 from ._files import atomic_write
 from .controllers import SumController
 from .policy import ZPolicy, theta_to_ba
+
+if TYPE_CHECKING:  # python-control is the optional `analysis` extra, imported by ZPolicy.to_tf only
+    import control
 
 __all__ = ["FORMAT", "PolicyRecord", "policy_record", "plant_hash", "to_json", "from_json", "write", "read"]
 
@@ -151,7 +158,7 @@ class PolicyRecord:
         object.__setattr__(self, "provenance", _normalise_provenance(self.provenance))
         object.__setattr__(self, "inputs", inputs)
 
-    def __eq__(self, other):
+    def __eq__(self, other: object) -> bool:
         if not isinstance(other, PolicyRecord):
             return NotImplemented
         same = [getattr(self, n) == getattr(other, n) for n in _FIELDS if n != "theta"]
@@ -161,15 +168,15 @@ class PolicyRecord:
         """The :class:`SumController` of ``degrees``, ``sigma`` and ``mode``; run it with ``theta``."""
         return SumController(self.degrees, self.sigma, self.mode)
 
-    def policies(self) -> list:
+    def policies(self) -> list[ZPolicy]:
         """The z-policies, one :class:`ZPolicy` per controller input."""
         return self.controller().policies(self.theta)
 
-    def ba(self) -> list:
+    def ba(self) -> list[tuple[np.ndarray, np.ndarray]]:
         """``(b, a)`` per z-policy, :func:`zpolicy.policy.theta_to_ba` (powers of z^-1, ``a[0] == 1``)."""
         return [theta_to_ba(p.theta, p.degree) for p in self.policies()]
 
-    def transfer_functions(self) -> list:
+    def transfer_functions(self) -> list[control.TransferFunction]:
         """One discrete python-control ``TransferFunction`` (sampling time ``dt``) per z-policy.
 
         Notes
@@ -180,13 +187,13 @@ class PolicyRecord:
         """
         return [p.to_tf(self.dt) for p in self.policies()]
 
-    def dlti(self) -> list:
+    def dlti(self) -> list[signal.dlti]:
         """One ``scipy.signal.dlti`` (sampling time ``dt``) per z-policy, :meth:`ZPolicy.to_dlti`."""
         return [p.to_dlti(self.dt) for p in self.policies()]
 
 
-def policy_record(controller: SumController, theta, *, experiment: str, plant_hash: str, dt: float,
-                  provenance=None, inputs=()) -> PolicyRecord:
+def policy_record(controller: SumController, theta: ArrayLike, *, experiment: str, plant_hash: str, dt: float,
+                  provenance: dict[str, Any] | None = None, inputs: Sequence[str] = ()) -> PolicyRecord:
     """The record of ``controller`` run with ``theta``.
 
     Parameters
@@ -415,7 +422,7 @@ def from_json(text: str) -> PolicyRecord:
     return record
 
 
-def plant_hash(params) -> str:
+def plant_hash(params: Any) -> str:
     """``sha256:<hex>`` of a plant's parameters (a dataclass), from their canonical JSON.
 
     Two plants with the same parameter values get the same hash, whatever the Python
@@ -433,7 +440,7 @@ def plant_hash(params) -> str:
 # --------------------------------------------------------------------------- files
 
 
-def write(path, record: PolicyRecord) -> None:
+def write(path: str | os.PathLike[str], record: PolicyRecord) -> None:
     """Write ``record``'s policy file to ``path`` atomically.
 
     The text goes to a temporary file beside ``path`` that then replaces it
@@ -443,7 +450,7 @@ def write(path, record: PolicyRecord) -> None:
     atomic_write(path, to_json(record).encode("ascii"))
 
 
-def read(path) -> PolicyRecord:
+def read(path: str | os.PathLike[str]) -> PolicyRecord:
     """The :class:`PolicyRecord` in the policy file at ``path``, :func:`from_json`."""
     with open(os.fspath(path), encoding="utf-8") as f:
         return from_json(f.read())

@@ -16,9 +16,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy import optimize
 
 from .controllers import SumController
+from .plants.base import Plant
 from .plants.cartpole import CartPole, state_feedback_episodes
 from .rollout import evaluate
 
@@ -80,8 +82,9 @@ class PerturbationResult:
     failure_fraction: float
 
 
-def best_static_gain(plant: CartPole, start, horizon: int, bounds, *, seed=0, maxiter: int = 60,
-                     popsize: int = 15, polish: bool = False, x0=None) -> StaticGainResult:
+def best_static_gain(plant: CartPole, start: ArrayLike, horizon: int, bounds: ArrayLike, *,
+                     seed: int | np.random.SeedSequence | np.random.Generator = 0, maxiter: int = 60, popsize: int = 15,
+                     polish: bool = False, x0: ArrayLike | None = None) -> StaticGainResult:
     """The full-state gain K with the best noise-free eq. 67 return from ``start``.
 
     Differential evolution (Storn & Price 1997) over the box ``bounds``; each
@@ -156,7 +159,7 @@ def best_static_gain(plant: CartPole, start, horizon: int, bounds, *, seed=0, ma
 
     evaluations = 0
 
-    def negative_returns(gains_by_column):
+    def negative_returns(gains_by_column: np.ndarray) -> np.ndarray:
         # vectorized=True: gains_by_column is (4, S), one candidate per column; returns (S,)
         nonlocal evaluations
         gains = np.ascontiguousarray(np.asarray(gains_by_column, dtype=float).reshape(N_GAINS, -1).T)
@@ -180,8 +183,9 @@ def best_static_gain(plant: CartPole, start, horizon: int, bounds, *, seed=0, ma
                             evaluations=int(evaluations), generations=int(search.nit), message=str(search.message))
 
 
-def gain_perturbation(plant: CartPole, K, start, horizon: int, relative: float, n_draws: int = 200,
-                      seed=0) -> PerturbationResult:
+def gain_perturbation(plant: CartPole, K: ArrayLike, start: ArrayLike, horizon: int, relative: float,
+                      n_draws: int = 200,
+                      seed: int | np.random.SeedSequence | np.random.Generator = 0) -> PerturbationResult:
     """Returns of u = -(K * (1 + relative * z)) s, z ~ N(0, 1) per gain entry and draw.
 
     Parameters
@@ -219,8 +223,9 @@ def gain_perturbation(plant: CartPole, K, start, horizon: int, relative: float, 
     return _summarise(relative, returns, failed)
 
 
-def parameter_perturbation(plant, controller: SumController, theta, start, horizon: int, relative: float,
-                           n_draws: int = 200, seed=0) -> PerturbationResult:
+def parameter_perturbation(plant: Plant, controller: SumController, theta: ArrayLike, start: ArrayLike,
+                           horizon: int, relative: float, n_draws: int = 200,
+                           seed: int | np.random.SeedSequence | np.random.Generator = 0) -> PerturbationResult:
     """Returns of a z-policy controller with parameters theta * (1 + relative * z), z ~ N(0, 1) per entry and draw.
 
     Noise-free episodes of :func:`zpolicy.rollout.evaluate`, one batch. A perturbed

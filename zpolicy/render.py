@@ -18,8 +18,11 @@ from pathlib import Path
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ._files import atomic_write
+from .controllers import SumController
+from .plants.base import MujocoPlant
 from .rollout import Episodes, evaluate
 
 __all__ = ["use_headless_gl", "render_episode", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
@@ -67,8 +70,9 @@ def _frame_stride(control_period: float, fps) -> int:
     return stride
 
 
-def render_episode(plant, controller, theta, start, horizon: int, *, width: int = 320, height: int = 240,
-                   fps=None, camera="track") -> tuple[np.ndarray, Episodes]:
+def render_episode(plant: MujocoPlant, controller: SumController, theta: ArrayLike, start: ArrayLike,
+                   horizon: int, *, width: int = 320, height: int = 240, fps: float | None = None,
+                   camera: str | int = "track") -> tuple[np.ndarray, Episodes]:
     """One noise-free episode of ``controller`` with ``theta`` from ``start``, rendered.
 
     Parameters
@@ -161,7 +165,7 @@ def _delays_cs(n_frames: int, fps: float) -> list[int]:
     return [b - a for a, b in zip([0] + ends[:-1], ends)]
 
 
-def gif_bytes(frames, fps: float) -> bytes:
+def gif_bytes(frames: ArrayLike, fps: float) -> bytes:
     """The GIF of ``frames`` (T, H, W, 3) uint8 at ``fps`` frames per second, looping.
 
     Notes
@@ -197,7 +201,7 @@ def gif_bytes(frames, fps: float) -> bytes:
     return buffer.getvalue()
 
 
-def write_gif(path, frames, fps: float) -> Path:
+def write_gif(path: str | os.PathLike[str], frames: ArrayLike, fps: float) -> Path:
     """Write :func:`gif_bytes` of ``frames`` to ``path`` (suffix ``.gif``) atomically; returns the path.
 
     Only GIF: an MP4 would need an encoder this project does not depend on. The bytes go to a

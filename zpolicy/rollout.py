@@ -11,8 +11,10 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .controllers import SumController
+from .plants.base import Plant, PlantBatch
 
 __all__ = ["Episodes", "rollout", "evaluate"]
 
@@ -59,7 +61,8 @@ class Episodes:
         return self.rewards.sum(axis=1)
 
 
-def rollout(batch, controller: SumController, theta, starts, horizon: int, noise=None, sensor_noise=None,
+def rollout(batch: PlantBatch, controller: SumController, theta: ArrayLike, starts: ArrayLike, horizon: int,
+            noise: ArrayLike | None = None, sensor_noise: ArrayLike | None = None,
             record_state: bool = False) -> Episodes:
     """Run N closed-loop episodes in lockstep.
 
@@ -181,8 +184,8 @@ def rollout(batch, controller: SumController, theta, starts, horizon: int, noise
                     np.ascontiguousarray(rewards.T), alive, end_step, failed, diverged, final_state, extra)
 
 
-def evaluate(plant, controller: SumController, thetas, starts, horizon: int, nthread: int = 1,
-             sensor_noise=None, record_state: bool = False) -> Episodes:
+def evaluate(plant: Plant, controller: SumController, thetas: ArrayLike, starts: ArrayLike, horizon: int,
+             nthread: int = 1, sensor_noise: ArrayLike | None = None, record_state: bool = False) -> Episodes:
     """Noise-free episodes (no exploration) of every (theta, start) pair given row by row, in one batch.
 
     Parameters

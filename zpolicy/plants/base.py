@@ -10,10 +10,15 @@ part of that protocol; :func:`check_params` the usual parameter checks.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import fields
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 import numpy as np
+
+if TYPE_CHECKING:  # mujoco is imported where it is used; the annotations only name it
+    import mujoco
+    import mujoco.batch
 
 __all__ = ["Plant", "PlantBatch", "StepOutcome", "MujocoPlant", "MujocoBatch", "check_params", "unstable_mask"]
 
@@ -62,7 +67,7 @@ class Plant(Protocol):
 _BAD_STATE_WARNINGS = None
 
 
-def unstable_mask(sim) -> np.ndarray:
+def unstable_mask(sim: mujoco.batch.Batch) -> np.ndarray:
     """Simulations of a ``mujoco.batch.Batch`` that hit MuJoCo's bad-state warnings since reset.
 
     MuJoCo resets a simulation whose qpos, qvel, qacc or ctrl turn NaN, inf or huge
@@ -88,7 +93,8 @@ def _is_int(value) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
-def check_params(params, label: str, *, positive=(), nonnegative=(), integers=()) -> None:
+def check_params(params: Any, label: str, *, positive: Sequence[str] = (), nonnegative: Sequence[str] = (),
+                 integers: Sequence[str] = ()) -> None:
     """The checks every plant's parameter dataclass repeats.
 
     Every field must be a real number (not a bool) and finite; the fields named in
@@ -144,7 +150,7 @@ class MujocoPlant:
     batch_class: type
     n_inputs: int
 
-    def __init__(self, params=None):
+    def __init__(self, params: Any = None):
         if params is None:
             params = self.params_class()
         if not isinstance(params, self.params_class):
@@ -153,7 +159,7 @@ class MujocoPlant:
         self.model = self.build_model(params)
 
     @staticmethod
-    def build_model(params):
+    def build_model(params: Any) -> mujoco.MjModel:
         """Compile the plant's MJCF with ``params`` written into it."""
         raise NotImplementedError
 
@@ -166,7 +172,7 @@ class MujocoPlant:
         """Seconds between control steps."""
         return self.params.control_period
 
-    def batch(self, n_sims: int, nthread: int = 1):
+    def batch(self, n_sims: int, nthread: int = 1) -> MujocoBatch:
         """A ``batch_class`` of ``n_sims`` simulations stepped on ``nthread`` threads."""
         return self.batch_class(self, n_sims, nthread)
 

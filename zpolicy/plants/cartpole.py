@@ -15,6 +15,7 @@ from typing import NamedTuple
 
 import mujoco
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .base import MujocoBatch, MujocoPlant, check_params, unstable_mask
 
@@ -110,7 +111,8 @@ def place_scenery(model: mujoco.MjModel, params: CartPoleParams) -> None:
     model.geom_size[model.geom("target").id][0] = params.target_x
 
 
-def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, force):
+def analytic_accelerations(params: CartPoleParams, x_dot: ArrayLike, angle: ArrayLike, angle_dot: ArrayLike,
+                           force: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Cart and pole accelerations of the cart-pole equations (Barto et al. 1983, frictionless
     or with viscous damping), for the uniform rod with I = m (2l)^2 / 12.
 
@@ -130,7 +132,7 @@ def analytic_accelerations(params: CartPoleParams, x_dot, angle, angle_dot, forc
     return (m22 * q1 - m12 * q2) / det, (m11 * q2 - m12 * q1) / det
 
 
-def in_target(params: CartPoleParams, positions) -> np.ndarray:
+def in_target(params: CartPoleParams, positions: ArrayLike) -> np.ndarray:
     """The target region of eq. 67 for rows (x, angle, ...): |x| <= target_x and |angle| <= target_angle."""
     positions = np.atleast_2d(np.asarray(positions, dtype=float))
     return _in_target(params, np.abs(positions[:, 0]), np.abs(positions[:, 1]))
@@ -155,7 +157,7 @@ class CartPoleBatch(MujocoBatch):
 
     n_inputs = 2
 
-    def reset(self, starts) -> None:
+    def reset(self, starts: ArrayLike) -> None:
         starts = np.asarray(starts, dtype=float)
         if starts.ndim != 2 or starts.shape[0] != self.n_sims or starts.shape[1] not in (2, 4):
             raise ValueError(
@@ -169,11 +171,11 @@ class CartPoleBatch(MujocoBatch):
         self.qvel[:] = starts[:, 2:4] if starts.shape[1] == 4 else 0.0
         self.ctrl[:] = 0.0
 
-    def controller_inputs(self, sensor_noise=None) -> np.ndarray:
+    def controller_inputs(self, sensor_noise: np.ndarray | None = None) -> np.ndarray:
         y = self.qpos if sensor_noise is None else self.qpos + sensor_noise
         return -y  # e = w - y with w = 0
 
-    def apply(self, u) -> None:
+    def apply(self, u: ArrayLike) -> None:
         self.ctrl[:, 0] = u
         self.sim.step(nstep=self.params.substeps)
 
@@ -215,7 +217,7 @@ class CartPole(MujocoPlant):
     batch_class = CartPoleBatch
     build_model = staticmethod(build_model)
 
-    def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int):
+    def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int) -> np.ndarray | None:
         p = self.params
         if p.sensor_noise_x == 0 and p.sensor_noise_angle == 0:
             return None
@@ -247,7 +249,7 @@ def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
     return A, B
 
 
-def discrete_lqr(params: CartPoleParams, q, r: float):
+def discrete_lqr(params: CartPoleParams, q: ArrayLike, r: float) -> tuple[np.ndarray, np.ndarray]:
     """Full-state discrete LQR gain K (u = -K s) for the zero-order-hold discretisation.
 
     Returns
@@ -267,7 +269,8 @@ def discrete_lqr(params: CartPoleParams, q, r: float):
     return K, P
 
 
-def state_feedback_episodes(plant: CartPole, K, starts, horizon: int):
+def state_feedback_episodes(plant: CartPole, K: ArrayLike, starts: ArrayLike,
+                            horizon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Noise-free episodes of u = -K s (full state) from each start row.
 
     Parameters
@@ -317,6 +320,6 @@ def state_feedback_episodes(plant: CartPole, K, starts, horizon: int):
     return total, ~active, final
 
 
-def run_state_feedback(plant: CartPole, K, starts, horizon: int) -> np.ndarray:
+def run_state_feedback(plant: CartPole, K: ArrayLike, starts: ArrayLike, horizon: int) -> np.ndarray:
     """Returns of u = -K s (full state, noise-free) from each start row, eq. 67 rewards."""
     return state_feedback_episodes(plant, K, starts, horizon)[0]
