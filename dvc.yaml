@@ -62,6 +62,7 @@ stages:
       cartpole-reg: {experiment: cartpole, variant: reg}
       cartpole-unreg: {experiment: cartpole, variant: unreg}
       robot-enac: {experiment: robot, variant: enac}
+      robot-no_line_search: {experiment: robot, variant: no_line_search}   # the paper's 14 x 5 budget
     do:
       cmd: >-
         ${python} -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
@@ -119,23 +120,28 @@ stages:
       - data/cartpole/generalise.json
 
   evaluate:
-    cmd: ${python} -m pipeline.evaluate ${app} exp=robot variant=enac in_dir=data/robot out_dir=data/robot
-    deps:
-      - data/robot/train/enac
-      - pipeline/evaluate.py
-      - pipeline/app.py
-      - pipeline/config.py
-      - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
-    params:
-      - seed
-      - robot.plant
-      - robot.policy
-      - robot.train.start
-      - robot.evaluate
-    outs:
-      - data/robot/evaluate.json
+    # before and after learning, under the plant's capture rule and robot.evaluate.rules, and the keep test
+    foreach: [enac, no_line_search]
+    do:
+      cmd: >-
+        ${python} -m pipeline.evaluate ${app} exp=robot variant=${item} in_dir=data/robot
+        out_dir=data/robot/evaluate/${item}
+      deps:
+        - data/robot/train/${item}
+        - pipeline/evaluate.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/io.py
+        - pipeline/experiments
+        - zpolicy
+      params:
+        - seed
+        - robot.plant
+        - robot.policy
+        - robot.train.start
+        - robot.evaluate
+      outs:
+        - data/robot/evaluate/${item}/evaluate.json
 
   analyse:
     # control analysis of the cart-pole policies: closed-loop poles, margins, sensitivity, region of attraction
@@ -294,7 +300,9 @@ stages:
     cmd: ${python} -m pipeline.render ${app} exp=robot in_dir=data/robot out_dir=reports
     deps:
       - data/robot/train/enac
-      - data/robot/evaluate.json
+      - data/robot/train/no_line_search
+      - data/robot/evaluate/enac/evaluate.json
+      - data/robot/evaluate/no_line_search/evaluate.json
       - data/robot/demo.npz
       - data/robot/demo.json
       - data/robot/initial.json
@@ -305,9 +313,13 @@ stages:
       - pipeline/io.py
       - pipeline/experiments
     params:
+      - robot.plant
       - robot.learners
+      - robot.evaluate
     outs:
       - reports/figures/fig4.png:
+          cache: false
+      - reports/figures/fig4_time.png:
           cache: false
       - reports/plots/fig4.csv:
           cache: false
@@ -335,6 +347,7 @@ stages:
       - reports/figures/analysis_roa.png
       - reports/figures/fig3.png
       - reports/figures/fig4.png
+      - reports/figures/fig4_time.png
       - reports/figures/fig5.png
       - reports/studies           # committed by `make studies`, never run by dvc repro
       - pipeline/sweeps/study.py
@@ -371,6 +384,13 @@ plots:
       template: trajectories
       title: "Fig. 4: commanded speed against estimated ball distance"
       x_label: estimated ball distance (m), decreasing over time
+      y_label: commanded speed (m/s)
+  - fig4_time:
+      x: {reports/plots/fig4.csv: time}
+      y: {reports/plots/fig4.csv: speed}
+      template: trajectories
+      title: "Fig. 4 against time: commanded speed"
+      x_label: time (s)
       y_label: commanded speed (m/s)
   - reports/plots/fig3.csv:
       x: update

@@ -1,10 +1,13 @@
 """Stage `evaluate`: ball interception before and after learning, in noise-seeded trials.
 
-Each run's initial (imitated) and final policy of the learner drives
+Each run's initial (imitated) and final policy of the learner ``variant`` drives
 ``robot.evaluate.trials`` episodes with sensor noise and no exploration. Writes
-``evaluate.json``: returns, capture flags and capture times (s) per run and trial, and
-one example trajectory (estimated distance, commanded speed) of run 0 for Figure 4. With
-``policy_file=<path>`` (a hand run) it evaluates that policy file instead (key ``policy``).
+``evaluate.json``: per run and trial the returns, capture flags and capture times (s) under the
+plant's own capture rule (the one learning used; with the dribbler also ``kept``, the keep test
+after capture), the same under every rule of ``robot.evaluate.rules`` (``rules``: same noise
+draws, other capture parameters), and one example trajectory (estimated distance, commanded
+speed) of run 0 for Figure 4. With ``policy_file=<path>`` (a hand run) it evaluates that
+policy file instead (key ``policy``).
 """
 
 from __future__ import annotations
@@ -35,6 +38,11 @@ def main(run: app.Run) -> None:
         policies = {"initial": theta[:, 0], "final": theta[:, -1]}
     for label, thetas in policies.items():
         res = exp.evaluate(thetas)
+        res["rules"] = {}
+        for rule in exp.cfg.evaluate.rules:
+            judged = exp.evaluate(thetas, rule)
+            del judged["example"]
+            res["rules"][rule] = judged
         result[label] = res
         log.info("%s: capture rate %.3f, mean capture time %.2f s, mean return %.1f", label, res["captured"].mean(),
                  np.nanmean(res["capture_time_s"]), res["returns"].mean())

@@ -62,6 +62,27 @@ def fig4(curves: list):
     return fig
 
 
+def fig4_time(curves: list, dt: float):
+    """Figure 4's twin against time: commanded speed (top) and estimated ball distance (bottom) per control
+    step of ``dt`` s; ``curves``: (name, e, u) as for :func:`fig4`."""
+    plt = pyplot()
+    fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True)
+    styles = {"demonstration": ("red", "-"), "initial imitation": ("green", "--"), "optimised": ("blue", ":")}
+    for name, es, us in curves:
+        c, ls = styles[name]
+        t = np.arange(len(us)) * dt
+        top.plot(t, us, color=c, linestyle=ls, linewidth=1.4, label=name)
+        bottom.plot(t, es, color=c, linestyle=ls, linewidth=1.0, label=name)
+    bottom.axhline(0.0, color="0.5", linewidth=0.8)
+    top.set_ylabel("commanded speed (m/s)")
+    bottom.set_ylabel("estimated ball distance (m)")
+    bottom.set_xlabel("time (s); each curve ends at its capture")
+    top.set_title("Fig. 4 against time: the same three trials")
+    top.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
 def fig5(trial_reward: np.ndarray, mean, std, trials_per_update: int):
     """Figure 5: mean trial reward per update, every seed thin, mean +- std bold."""
     plt = pyplot()

@@ -33,6 +33,7 @@ JSON_FIELDS = {
     "anchor.json": {"return": "number", "gain": "numbers"},
     "generalise.json": {"variants": "mapping", "starts": "list"},
     "evaluate.json": {"initial": "mapping", "final": "mapping", "trials": "int"},
+    "evaluate/*/evaluate.json": {"initial": "mapping", "final": "mapping", "trials": "int"},
     "analysis.json": {"closed_loop_spectral_radius": "mapping", "region_of_attraction": "mapping"},
     "train/*/summary.json": {"learner": "mapping", "eval_reward_final": "numbers", "runs": "int"},
     "metrics/*.json": {},  # every value a finite number (see check_metrics)

@@ -237,9 +237,44 @@ def analysis_section(an: dict) -> list:
     return out
 
 
+def _robot_rules(rb: dict, own: str) -> list:
+    """(name, metric suffix) of the robot's capture rules: the plant's own (``own``) first, then
+    ``evaluate.rules``."""
+    others = sorted({k[len("capture_rate_final_"):] for k in rb if k.startswith("capture_rate_final_")})
+    return [(own, "")] + [(name, f"_{name}") for name in others]
+
+
+def robot_rules_text(params: dict, rb: dict) -> str:
+    """The capture rules and the keep test, in words, from the robot's params."""
+    robot = params.get("robot", {})
+    plant, rules = robot.get("plant", {}), robot.get("evaluate", {}).get("rules", {})
+    keys = ("capture_gap", "capture_speed", "capture_steps")
+    own = plant.get("capture_rule", "proximity")
+    if own == "dribbler":
+        text = (f"Capture rules. `dribbler` (the plant's, used in learning): the ball touches both rollers and its "
+                f"speed relative to the robot is at most {plant['capture_speed']:g} m/s, for "
+                f"{plant['capture_steps']} consecutive control steps (contacts read from MuJoCo).")
+    else:
+        text = (f"Capture rules. `{own}` (the plant's, used in learning): "
+                + ", ".join(f"{k} {plant[k]:g}" for k in keys) + ".")
+    for name, over in rules.items():
+        text += (f" `{name}`: " + ", ".join(f"{k} {v:g}" if isinstance(v, (int, float)) else f"{k} {v}"
+                                            for k, v in over.items()) + ".")
+    text += (" `proximity` needs no contact: the ball centre within capture_gap of touching the bumper, "
+             "between the arms, at most capture_speed relative to the robot, for capture_steps steps.")
+    if "kept_rate_final" in rb:
+        text += (f" Keep test: from its state at capture, a captured trial drives on for {plant['keep_time']:g} s, "
+                 f"forward at {plant['keep_speed']:g} m/s while turning at {plant['keep_yaw_rate']:g} rad/s; it "
+                 "kept the ball if the ball touched both rollers at the end of every control step.")
+    return text
+
+
 def build(inputs: Folder, params: dict) -> str:
     cp = inputs.metrics("cartpole")
     rb = inputs.metrics("robot")
+    nls = rb.get("no_line_search")
+    noise = params.get("robot", {}).get("plant", {})
+    own = noise.get("capture_rule", "proximity")
     reg, unreg = cp["regularised"], cp["unregularised"]
     n_trials = cp["trials_per_update"] * cp["updates"]
     faster = (rb["intercept_time_initial_s"] - rb["intercept_time_final_s"]
@@ -276,17 +311,35 @@ def build(inputs: Folder, params: dict) -> str:
                    for name, m in (("regularised", reg), ("unregularised", unreg), ("robot", rb))),
          "diverged: non-finite control or simulation; a skipped update has fewer than two finite trials or "
          "overflowed (History.method); pole radius of the policy's z-policies (History.spectral_radius)"),
-        ("Robot: trials per update x updates", "14 x 5", f"{rb['trials_per_update']} x {rb['updates']}, {rb['seeds']} seeds",
-         "learner settings"),
+        ("Robot: trials per update x updates", "14 x 5",
+         f"{rb['trials_per_update']} x {rb['updates']} = {rb['exploring_trials_total']} exploring trials + "
+         f"{rb['updates']} x {rb['line_search_rollouts_per_update']} line-search rollouts = {rb['trials_total']} "
+         f"trials per seed, {rb['seeds']} seeds" + (f"; without the line search {nls['trials_total']}" if nls else ""),
+         "every rollout learning used (not counted: the final round's trials and one noise-free evaluation per "
+         f"round, {rb['monitoring_rollouts_total']} per seed, which only measure)"),
         ("Robot: reward (Fig. 5)", "-198 -> -135",
-         f"{_fmt(rb['reward_initial_mean'])} -> {_fmt(rb['reward_final_mean'])} (improved in {rb['seeds_improved']} of "
-         f"{rb['seeds']} seeds)", "mean reward of the update's exploring trials, mean over seeds"),
+         f"exploring trials {_fmt(rb['reward_initial_mean'])} -> {_fmt(rb['reward_final_mean'])} (improved in "
+         f"{rb['seeds_improved']} of {rb['seeds']} seeds); noise-free evaluation "
+         f"{_fmt(rb['eval_reward_initial_mean'])} -> {_fmt(rb['eval_reward_final_mean'])}"
+         + (f"; without the line search {_fmt(nls['reward_final_mean'])} and {_fmt(nls['eval_reward_final_mean'])}"
+            if nls else ""),
+         "Fig. 5's reward is the mean of the update's exploring trials (mean over seeds); the evaluation: "
+         f"{rb['eval_trials_per_seed']} trials per seed with sensor noise and no exploration"),
         ("Robot: interception time", "about 2 s faster",
-         f"{_fmt(rb['intercept_time_initial_s'], 2)} s -> {_fmt(rb['intercept_time_final_s'], 2)} s "
-         f"({_fmt(faster, 2)} s faster)", f"{rb['eval_trials_per_seed']} noise-seeded evaluation trials per seed"),
+         "; ".join(f"{name} {_fmt(rb['intercept_time_initial_s' + sfx], 2)} s -> "
+                   f"{_fmt(rb['intercept_time_final_s' + sfx], 2)} s"
+                   for name, sfx in _robot_rules(rb, own))
+         + (f"; without the line search {_fmt(nls['intercept_time_final_s'], 2)} s" if nls else ""),
+         f"{rb['eval_trials_per_seed']} noise-seeded evaluation trials per seed, mean over the captured ones; "
+         "the rules are defined below the table"),
         ("Robot: ball kept", "still keeps the ball",
-         f"capture rate {_fmt(rb['capture_rate_initial'], 2)} -> {_fmt(rb['capture_rate_final'], 2)}",
-         "same evaluation trials"),
+         "capture rate " + "; ".join(f"{name} {_fmt(rb['capture_rate_initial' + sfx], 2)} -> "
+                                     f"{_fmt(rb['capture_rate_final' + sfx], 2)}" for name, sfx in _robot_rules(rb, own))
+         + (f"; kept after capture {_fmt(rb['kept_rate_initial'], 2)} -> {_fmt(rb['kept_rate_final'], 2)}"
+            if "kept_rate_final" in rb else "")
+         + (f"; without the line search captured {_fmt(nls['capture_rate_final'], 2)}" if nls else ""),
+         "same evaluation trials; kept: of the captured trials, those still holding the ball while the robot "
+         "drives on (the keep test below)"),
     ]
     out = ["# zpolicy report", "",
            "Generated by the `report` stage of `dvc repro` from the pipeline's outputs; do not edit by hand.", "",
@@ -299,8 +352,11 @@ def build(inputs: Folder, params: dict) -> str:
         out += ["", f"Regularised generalisation failures, by start: {listed}. All of them are corners of the "
                 "grid where the cart starts far out and the pole leans further outwards, the starts that need "
                 "the most force against the +-10 N limit."]
+    out += ["", robot_rules_text(params, rb)]
     out += ["", f"Robot: each update also runs {rb['line_search_rollouts_per_update']} line-search rollouts "
-            f"(the paper's \"three gradients\"). With {rb['trials_per_update']} trials for 7 parameters F has full "
+            f"(the paper's \"three gradients\"), so learning used {rb['trials_total']} trials per seed, not the "
+            f"{rb['exploring_trials_total']} the paper's 14 x 5 states; the `no_line_search` learner takes the KL "
+            "step alone on exactly that budget, from the same imitation and the same exploration noise. With {rb['trials_per_update']} trials for 7 parameters F has full "
             f"rank and the paper's lam = alpha / (det F + 1) is 10^{rb['mean_lam_log10']:.1f} on average: the robot's "
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Statistics", ""] + statistics_section(cp, rb)
@@ -319,7 +375,13 @@ def build(inputs: Folder, params: dict) -> str:
             "the 95% bootstrap interval of the mean (dark band), the worst run dotted.",
             "", "![Figure 4](figures/fig4.png)", "",
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
-            "(green) and the optimised policy (blue).", "", "![Figure 5](figures/fig5.png)", "",
+            "(green) and the optimised policy (blue). The estimated distance is what the controller sees, the true "
+            f"gap between bumper face and ball plus the sensor noise (Gaussian of {noise['sensor_noise_std']:g} m, and "
+            f"with probability {noise['outlier_probability']:g} per step an outlier of up to "
+            f"+-{noise['outlier_magnitude']:g} m), so near the ball it dips below zero; the true gap itself is "
+            "slightly negative while the soft contact is compressed.", "", "![Figure 4 against time](figures/fig4_time.png)", "",
+            "Figure 4 against time: the same three trials, commanded speed (top) and estimated distance (bottom) "
+            "over time; each ends at its capture.", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
     out += ["## Control analysis", ""] + analysis_section(inputs.metrics("analysis"))
     out += ["## Studies", ""] + studies_section(inputs.root / "studies")

@@ -23,12 +23,8 @@ from types import ModuleType
 
 import zpolicy
 
-# Modules skipped for now: another person is rewriting them. The integrator empties this set once they are annotated.
-PENDING = {
-    "zpolicy.plants.ball_interception",
-    "zpolicy.plants.ball_interception_model",
-    "zpolicy.demonstrators",
-}
+# Modules skipped while they are being rewritten (a temporary allow-list; empty means every module is checked).
+PENDING: set[str] = set()  # modules skipped while being rewritten (none now)
 
 PUBLIC_DUNDERS = {"__init__", "__call__"}
 

@@ -15,6 +15,8 @@ from zpolicy.plants.ball_interception import (
 from zpolicy.rollout import rollout
 
 PLANT = BallInterception()
+# The model before the dribbler and its capture rule, for the tests of the bumper's bounce and the proximity rule.
+LEGACY = BallInterception(BallInterceptionParams(dribbler=False, capture_rule="proximity"))
 DT = PLANT.control_period
 START = 2.0  # the paper's start: the ball at rest 2 m straight ahead (V-B)
 
@@ -81,7 +83,7 @@ def test_params_of_another_plant_are_refused():
 def test_model_carries_the_parameters():
     p = BallInterceptionParams(robot_mass=25.0, ball_mass=0.45, ball_radius=0.1, substeps=8)
     m = BallInterception(p).model
-    assert m.body("robot").mass[0] == pytest.approx(25.0)
+    assert m.body("robot").subtreemass[0] == pytest.approx(25.0)  # chassis and the dribbler's rollers
     assert m.body("ball").mass[0] == pytest.approx(0.45)
     assert m.body("ball").inertia == pytest.approx([2 / 3 * 0.45 * 0.1**2] * 3)  # thin shell
     assert m.geom("ball").size[0] == pytest.approx(0.1)
@@ -109,7 +111,7 @@ def test_reset_places_the_ball_at_the_start_distance():
     batch.reset([[2.0, 0.0], [1.0, 0.4], [0.0, 0.0]])
     # d is a difference of exact geometry, so only rounding separates it from the request
     np.testing.assert_allclose(batch.controller_inputs(None)[:, 0], [2.0, 1.0, 0.0], atol=1e-12)
-    np.testing.assert_allclose(batch.state()[:, 5], PLANT.params.ball_radius)
+    np.testing.assert_allclose(batch.state()[:, PLANT.ball_qpos + 2], PLANT.params.ball_radius)
     with pytest.raises(ValueError, match="starts"):
         batch.reset([[2.0], [-0.1], [1.0]])
     with pytest.raises(ValueError, match="starts"):
@@ -124,7 +126,8 @@ def test_reset_places_the_ball_at_the_start_distance():
 def test_acceleration_is_bounded_by_the_force_limit():
     p = PLANT.params
     _, _, robot_speed = run_constant(PLANT, [[3.5]], [p.max_speed], 30)
-    a_max = p.max_force / p.robot_mass
+    # the dribbler's rollers (0.2 of the 30 kg) ride on sprung arms and may lag: the chassis alone bounds it
+    a_max = p.max_force / PLANT.model.body("robot").mass[0]
     t = DT * np.arange(1, len(robot_speed) + 1)
     # straight ahead only the x slide works, so |v| <= a_max t; 1e-9 for rounding
     assert np.all(robot_speed[:, 0] <= a_max * t + 1e-9)
@@ -140,15 +143,17 @@ def test_heading_turns_onto_the_ball():
     assert batch.state()[0, 2] == pytest.approx(0.5, abs=0.01)
     for _ in range(10):
         batch.apply(np.array([0.5]))
-    v = batch.state()[0, 10:12]
+    v = batch.state()[0, PLANT.model.nq : PLANT.model.nq + 2]
     assert np.arctan2(v[1], v[0]) == pytest.approx(0.5, abs=0.01)  # translation towards the ball
 
 
 def test_fast_approach_pushes_the_ball_away_slow_ones_capture_it():
-    p = PLANT.params
+    # the bumper's bounce and the proximity rule, on the model without the dribbler (whose rollers absorb
+    # part of the impact: tests/test_dribbler.py)
+    p = LEGACY.params
     starts = [[2.0], [2.0], [0.5]]
     speeds = [p.max_speed, 0.5, 0.15]
-    batch, ball_speed, robot_speed = run_constant(PLANT, starts, speeds, 300)
+    batch, ball_speed, robot_speed = run_constant(LEGACY, starts, speeds, 300)
     out = batch.outcome()
 
     # fast: the ball leaves the bumper at about (1 + e) v_robot (robot 70x heavier than the ball);
@@ -159,8 +164,8 @@ def test_fast_approach_pushes_the_ball_away_slow_ones_capture_it():
     assert ratio > 1.3
     assert out.lost[0] and out.failed[0] and not out.captured[0] and batch.capture_step[0] == -1
     assert out.fill[0] == -1.0 and not out.diverged[0]
-    ball_x = batch.state()[0, 3]
-    assert ball_x - (2.0 + PLANT.touch_distance) > p.max_ball_travel  # pushed beyond the region, not fled 4 m
+    ball_x = batch.state()[0, LEGACY.ball_qpos]
+    assert ball_x - (2.0 + LEGACY.touch_distance) > p.max_ball_travel  # pushed beyond the region, not fled 4 m
 
     # moderate 0.5 m/s from 2 m: captured after a small bounce, final reward within the threshold
     assert out.captured[1] and not out.failed[1] and out.fill[1] == 0.0
@@ -175,8 +180,9 @@ def test_fast_approach_pushes_the_ball_away_slow_ones_capture_it():
 
 
 def test_final_reward_is_the_relative_speed_at_capture():
-    p = PLANT.params
-    batch = PLANT.batch(1)
+    # proximity rule: captured before the bumper touches the ball (the dribbler rule: tests/test_dribbler.py)
+    p = LEGACY.params
+    batch = LEGACY.batch(1)
     batch.reset([[0.5]])
     rewards = []
     while not batch.outcome().done[0]:
@@ -235,7 +241,7 @@ def test_nan_control_is_a_diverged_failure_without_nan_rewards():
 def test_exploding_state_is_diverged():
     batch = PLANT.batch(2)
     batch.reset(straight_ahead(2))
-    batch.qvel[0, 3] = 1e3  # a ball shot off at 1 km/s
+    batch.qvel[0, PLANT.ball_qvel] = 1e3  # a ball shot off at 1 km/s
     batch.apply(np.array([0.5, 0.5]))
     out = batch.outcome()
     np.testing.assert_array_equal(out.diverged, [True, False])

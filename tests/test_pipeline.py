@@ -294,8 +294,8 @@ DVC_STAGES = dvc_stages()
 def test_dvc_yaml_foreach_expansion_is_complete():
     """The hand expansion finds the stages DVC runs (so the tests below check all of them)."""
     assert {"demonstrate@cartpole", "demonstrate@robot", "imitate@cartpole", "imitate@robot", "train@cartpole-reg",
-            "train@cartpole-unreg", "train@robot-enac", "anchor", "generalise", "references", "evaluate", "fig3", "fig4_5",
-            "report"} <= set(DVC_STAGES)
+            "train@cartpole-unreg", "train@robot-enac", "train@robot-no_line_search", "anchor", "generalise", "references",
+            "evaluate@enac", "evaluate@no_line_search", "fig3", "fig4_5", "report"} <= set(DVC_STAGES)
     assert not [n for n, s in DVC_STAGES.items() if "${" in json.dumps(s)], "an unexpanded ${...} is left"
     run_modules = {parse_cmd(s["cmd"])[0].split(".", 1)[1] for s in DVC_STAGES.values()}
     assert run_modules == set(STAGE_MODULES)

@@ -176,7 +176,7 @@ def test_scenery_changes_no_simulation(tmp_path, monkeypatch):
                      rng.uniform(-12, 12, (steps, n)), (2, 0, 0)),  # beyond the force limit too
         "ball": (ball_interception_model, BallInterception,
                  np.column_stack([rng.uniform(0.2, 3.0, n), rng.uniform(-0.3, 0.3, n)]),
-                 rng.uniform(-3, 3, (steps, n)), (6, 0, 0)),  # drives into the ball: contacts
+                 rng.uniform(-3, 3, (steps, n)), (8, 0, 0)),  # drives into the ball: contacts
     }
     for name, (module, plant_class, starts, controls, bare) in cases.items():
         full = plant_class()
@@ -188,7 +188,7 @@ def test_scenery_changes_no_simulation(tmp_path, monkeypatch):
                 m.setattr(cartpole, "place_scenery", lambda model, params: None)  # its markers are gone
             stripped = plant_class()
         assert (full.model.ncam, full.model.nlight) != (0, 0)
-        # the stripped model is the physics alone: cart and pole / floor, robot (4) and ball
+        # the stripped model is the physics alone: cart and pole / floor, robot (4), two rollers and ball
         assert (stripped.model.ngeom, stripped.model.ncam, stripped.model.nlight) == bare
         got = _random_control_states(full, starts, controls)
         want = _random_control_states(stripped, starts, controls)

@@ -19,7 +19,8 @@ if TYPE_CHECKING:
 __all__ = ["pd_sample_controllers", "Demonstration", "teleoperator_demo"]
 
 
-def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float, kangle_dot: float):
+def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float,
+                          kangle_dot: float) -> tuple[SumController, np.ndarray]:
     """The cart-pole demonstrator: two discrete PD laws on finite differences of positions.
 
     u1 = kx * x + kx_dot * (x(t) - x(t-1)) / dt on the cart position (R1) and

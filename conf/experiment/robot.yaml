@@ -4,7 +4,12 @@ defaults:
   - /plant@plant: ball_interception
   - /policy@policy: robot
   - /learner@learners.enac: robot
+  - /learner@learners.no_line_search: robot
   - _self_
+
+learners:
+  no_line_search:           # the KL step alone: 14 x 5 = 70 trials, the paper's stated budget
+    step_rule: fixed        # (enac also runs 3 x 4 line-search rollouts per update: 130 trials)
 
 demo:                     # the scripted teleoperator (zpolicy.demonstrators.teleoperator_demo)
   cruise_speed: 0.45      # m/s the operator wants far from the ball
@@ -24,3 +29,14 @@ train:
 evaluate:
   trials: 20              # noise-seeded evaluation episodes per run, before and after learning
   horizon: 300            # steps per evaluation episode
+  rules:                  # the same trials judged by other capture rules (plant parameters replaced)
+    legacy:               # the capture rule before the dribbler: near the bumper and slow, no contact
+      capture_rule: proximity
+      capture_gap: 0.03
+      capture_speed: 0.2
+      capture_steps: 3
+    strict:               # the same rule, strict: within 5 mm, 0.1 m/s, for 10 steps (1/3 s)
+      capture_rule: proximity
+      capture_gap: 0.005
+      capture_speed: 0.1
+      capture_steps: 10

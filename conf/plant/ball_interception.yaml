@@ -21,9 +21,20 @@ substeps: 10                  # physics steps per control step
 sensor_noise_std: 0.03        # m, Gaussian noise on the estimated distance
 outlier_probability: 0.03     # per step
 outlier_magnitude: 0.5        # m, largest outlier (drawn in +-[magnitude/2, magnitude])
-capture_gap: 0.03             # m, ball surface within this of the mouth's back
+dribbler: true                # two driven rollers on sprung arms at the mouth (false: the bumper alone, the old model)
+roller_speed: 1.0             # m/s, roller surface speed (back and down at the contact: backspin)
+roller_friction: 1.0          # rubber tyre on the ball's cover
+roller_timeconst: 0.02        # s, roller-ball contact solref time constant (MuJoCo's default)
+roller_dampratio: 1.0         # critically damped: a lossy rubber tyre
+roller_preload: 0.004         # m, the arm spring's rest lies this far inside a ball resting on the bumper
+roller_press: 30.0            # N, spring force of each arm at that ball (stiffness 7500 N/m)
+capture_rule: dribbler        # dribbler: ball touching both rollers; proximity: within capture_gap of the bumper
+capture_gap: 0.03             # m, ball surface within this of the mouth's back (proximity rule only)
 capture_speed: 0.2            # m/s, relative speed below which the ball is held
-capture_steps: 3              # consecutive control steps both must hold
+capture_steps: 3              # consecutive control steps both must hold (0.1 s at 30 Hz)
+keep_time: 1.5                # s, keep test after a capture: drive on this long ...
+keep_speed: 1.0               # m/s, ... forward ...
+keep_yaw_rate: 1.0            # rad/s, ... while turning (1 m/s^2 of centripetal acceleration)
 final_reward_scale: 10.0      # final reward at capture: -scale * |v_robot - v_ball|
 lose_distance: 4.0            # m, ball this far from the robot is lost
 max_ball_travel: 1.0          # m, ball pushed this far from where it lay is lost

@@ -25,6 +25,7 @@ cartpole:
 robot:
   learners:
     enac: {updates: 2}
+    no_line_search: {updates: 2}
   train:
     runs: 2
   evaluate:
