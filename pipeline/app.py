@@ -134,10 +134,11 @@ class Run:
         return bool(self.config.progress) and sys.stderr.isatty()
 
     def label(self) -> str:
-        """``train@cartpole-reg``, ``render@robot``, ``report``: the stage module, @ the experiment (and learner)."""
+        """``train@cartpole-reg``, ``render@robot``, ``report``: the stage module, @ the experiment (and learner,
+        for the stages run once per learner)."""
         if self.stage in _WHOLE_PIPELINE:
             return self.stage
-        if self.stage == "train":
+        if self.stage in ("train", "evaluate"):
             return f"train@{self.config.exp}-{self.experiment.learner(self.config.variant)[0]}"
         return f"{self.stage}@{self.config.exp}"
 

@@ -355,8 +355,10 @@ def build(inputs: Folder, params: dict) -> str:
     out += ["", robot_rules_text(params, rb)]
     out += ["", f"Robot: each update also runs {rb['line_search_rollouts_per_update']} line-search rollouts "
             f"(the paper's \"three gradients\"), so learning used {rb['trials_total']} trials per seed, not the "
-            f"{rb['exploring_trials_total']} the paper's 14 x 5 states; the `no_line_search` learner takes the KL "
-            "step alone on exactly that budget, from the same imitation and the same exploration noise. With {rb['trials_per_update']} trials for 7 parameters F has full "
+            f"{rb['exploring_trials_total']} the paper's 14 x 5 states"
+            + ("; the `no_line_search` learner takes the KL step alone on exactly that budget, from the same "
+               "imitation and the same exploration noise. " if nls else ". ")
+            + f"With {rb['trials_per_update']} trials for 7 parameters F has full "
             f"rank and the paper's lam = alpha / (det F + 1) is 10^{rb['mean_lam_log10']:.1f} on average: the robot's "
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Statistics", ""] + statistics_section(cp, rb)
