@@ -180,9 +180,13 @@ def dash_fields(spec) -> set:
 
 
 def expected_series(path: str, props: dict) -> set:
-    """What should get one colour each: the ``y`` columns, or for a long-format file its ``curve`` values."""
-    if isinstance(props["y"], list):
-        return set(props["y"])
+    """What should get one colour each: the ``y`` columns, or for a long-format file its ``curve`` values.
+    ``path`` is the plot's file, or its id when ``x``/``y`` name the file (``{file: column}``)."""
+    y = props["y"]
+    if isinstance(y, dict):
+        ((path, y),) = y.items()
+    if isinstance(y, list):
+        return set(y)
     with open(ROOT / path, newline="") as f:
         return {row["curve"] for row in csv.DictReader(f)}
 
