@@ -145,9 +145,20 @@ robot:
     sensor_noise_std: 0.03
     outlier_probability: 0.03
     outlier_magnitude: 0.5
+    dribbler: true
+    roller_speed: 1.0
+    roller_friction: 1.0
+    roller_timeconst: 0.02
+    roller_dampratio: 1.0
+    roller_preload: 0.004
+    roller_press: 30.0
+    capture_rule: dribbler
     capture_gap: 0.03
     capture_speed: 0.2
     capture_steps: 3
+    keep_time: 1.5
+    keep_speed: 1.0
+    keep_yaw_rate: 1.0
     final_reward_scale: 10.0
     lose_distance: 4.0
     max_ball_travel: 1.0
@@ -178,6 +189,26 @@ robot:
       - 1.0
       - 2.0
       line_search_trials: 4
+    no_line_search:
+      trials_per_update: 14
+      updates: 2
+      horizon: 300
+      estimator: enac
+      baseline: constant
+      alpha: 0.01
+      regulariser: paper
+      step_rule: fixed
+      learning_rate: 0.2
+      step_size: kl
+      max_step: 0.0
+      guard: shrink
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
   demo:
     cruise_speed: 0.45
     creep_speed: 0.1
@@ -197,6 +228,17 @@ robot:
   evaluate:
     trials: 3
     horizon: 300
+    rules:
+      legacy:
+        capture_rule: proximity
+        capture_gap: 0.03
+        capture_speed: 0.2
+        capture_steps: 3
+      strict:
+        capture_rule: proximity
+        capture_gap: 0.005
+        capture_speed: 0.1
+        capture_steps: 10
 profile: smoke
 seed: 0
 workers: 2
