@@ -45,13 +45,16 @@ def fig3(frame, learners: dict, anchor: float, imitation: float, horizon: int, t
     return fig
 
 
+# Figure 4's three curves (the paper's colours), also in its twin against time
+FIG4_STYLES = {"demonstration": ("red", "-"), "initial imitation": ("green", "--"), "optimised": ("blue", ":")}
+
+
 def fig4(curves: list):
     """Figure 4: commanded speed against estimated ball distance; ``curves``: (name, e, u)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.5, 4))
-    styles = {"demonstration": ("red", "-"), "initial imitation": ("green", "--"), "optimised": ("blue", ":")}
     for name, es, us in curves:
-        c, ls = styles[name]
+        c, ls = FIG4_STYLES[name]
         ax.plot(es, us, color=c, linestyle=ls, linewidth=1.4, label=name)
     ax.invert_xaxis()
     ax.set_xlabel("estimated ball distance (m), decreasing over time")
@@ -67,9 +70,8 @@ def fig4_time(curves: list, dt: float):
     step of ``dt`` s; ``curves``: (name, e, u) as for :func:`fig4`."""
     plt = pyplot()
     fig, (top, bottom) = plt.subplots(2, 1, figsize=(6.5, 5.5), sharex=True)
-    styles = {"demonstration": ("red", "-"), "initial imitation": ("green", "--"), "optimised": ("blue", ":")}
     for name, es, us in curves:
-        c, ls = styles[name]
+        c, ls = FIG4_STYLES[name]
         t = np.arange(len(us)) * dt
         top.plot(t, us, color=c, linestyle=ls, linewidth=1.4, label=name)
         bottom.plot(t, es, color=c, linestyle=ls, linewidth=1.0, label=name)
