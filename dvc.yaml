@@ -1,14 +1,20 @@
 # The pipeline: `dvc repro` regenerates every figure and metric from nothing.
 # Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params), with
-# Hydra's run directory switched off; its folders come from here and only here (in_dir=, out_dir=),
-# and its params: list names exactly the keys it reads. Wall times go to logs/timings/ (no
-# stage's dependency, not hashed by DVC; `make timings`).
+# Hydra's run directory switched off; its folders come from here and only here (in_dir=, out_dir=).
+# Its deps: are exactly the files of zpolicy/ and pipeline/ it imports (at run time, lazy imports
+# included) and opens (the MJCF files), plus its data inputs; its params: exactly the keys it
+# reads. tests/test_dvc_deps.py records both in a smoke `dvc repro` and holds this file to them,
+# so a change reruns exactly the stages it can affect, and a new module reruns none; when that
+# test fails after a change of imports, it prints each stage's missing and extra deps. A plant is
+# a package (zpolicy/plants/<plant>/: its code and MJCF), so that a foreach item names it in one
+# entry. Wall times go to logs/timings/ (no stage's dependency, not hashed by DVC; `make timings`).
 # Every command runs ${python}, the project's interpreter "$DVC_ROOT"/.venv/bin/python, never a
 # `python` looked up on the caller's PATH: `.venv/bin/dvc repro` works without an activated
 # environment (the Makefile always creates .venv/ at the repository root). DVC sets DVC_ROOT for
 # every stage command to that root, also for `dvc exp run --temp` and queued experiments, whose
 # stages run in a copy under .dvc/tmp/exps/ that has no .venv/ (a relative .venv/bin/python fails
-# there); the shell expands it, so dvc.lock records the same command on every machine.
+# there); the shell expands it, so dvc.lock records the same command on every machine. The stages
+# pin their numerical environment themselves (pipeline/numerics.py), whatever the caller's shell.
 vars:
   - python: '"$DVC_ROOT"/.venv/bin/python'
   - app: >-
@@ -17,64 +23,129 @@ vars:
 
 stages:
   demonstrate:
-    foreach: [cartpole, robot]
+    foreach:   # each experiment and the package of its plant (zpolicy/plants/<plant>/: code and MJCF)
+      cartpole: {experiment: cartpole, plant: cartpole}
+      robot: {experiment: robot, plant: ball_interception}
     do:
-      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item.experiment} out_dir=data/${item.experiment}
       deps:
-        - pipeline/demonstrate.py
+        - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/demonstrate.py
+        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
         - pipeline/io.py
-        - pipeline/experiments
-        - zpolicy
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.demo
-        - ${item}.train.start    # the robot's demonstration starts there (the cart-pole's at demo.start)
+        - ${item.experiment}.plant
+        - ${item.experiment}.demo
+        - ${item.experiment}.train.start    # the robot's demonstration starts there (the cart-pole's at demo.start)
       outs:
-        - data/${item}/demo.npz
-        - data/${item}/demo.json
+        - data/${item.experiment}/demo.npz
+        - data/${item.experiment}/demo.json
 
   imitate:
-    foreach: [cartpole, robot]
+    foreach:   # each experiment and the package of its plant (zpolicy/plants/<plant>/: code and MJCF)
+      cartpole: {experiment: cartpole, plant: cartpole}
+      robot: {experiment: robot, plant: ball_interception}
     do:
-      cmd: ${python} -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.imitate ${app} exp=${item.experiment} in_dir=data/${item.experiment} out_dir=data/${item.experiment}
       deps:
-        - data/${item}/demo.npz
-        - pipeline/imitate.py
+        - data/${item.experiment}/demo.npz
+        - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/imitate.py
         - pipeline/io.py
-        - pipeline/experiments
-        - zpolicy
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.policy
-        - ${item}.imitate
-        - ${item}.train.start
+        - ${item.experiment}.plant
+        - ${item.experiment}.policy
+        - ${item.experiment}.imitate
+        - ${item.experiment}.train.start
       outs:
-        - data/${item}/initial.json
+        - data/${item.experiment}/initial.json
 
   train:
     foreach:
-      cartpole-reg: {experiment: cartpole, variant: reg}
-      cartpole-unreg: {experiment: cartpole, variant: unreg}
-      robot-enac: {experiment: robot, variant: enac}
-      robot-no_line_search: {experiment: robot, variant: no_line_search}   # the paper's 14 x 5 budget
+      cartpole-reg: {experiment: cartpole, variant: reg, plant: cartpole}
+      cartpole-unreg: {experiment: cartpole, variant: unreg, plant: cartpole}
+      robot-enac: {experiment: robot, variant: enac, plant: ball_interception}
+      robot-no_line_search: {experiment: robot, variant: no_line_search, plant: ball_interception}  # the paper's 14 x 5
     do:
       cmd: >-
         ${python} -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
         in_dir=data/${item.experiment} out_dir=data/${item.experiment}/train/${item.variant}
       deps:
         - data/${item.experiment}/initial.json
-        - pipeline/train.py
+        - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
         - pipeline/io.py
-        - pipeline/experiments
-        - zpolicy
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - pipeline/train.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/policy.py
+        - zpolicy/policy_file.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
       params:
         - seed
         - workers
@@ -88,13 +159,35 @@ stages:
   anchor:
     cmd: ${python} -m pipeline.anchor ${app} exp=cartpole out_dir=data/cartpole
     deps:
+      - pipeline/__init__.py
       - pipeline/anchor.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
       - cartpole.plant
       - cartpole.anchor
       - cartpole.train.start
@@ -106,13 +199,36 @@ stages:
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
-      - pipeline/generalise.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
+      - pipeline/generalise.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
+      - policy_file     # a policy file tested instead of the learners (null under DVC by default)
       - cartpole.plant
       - cartpole.policy
       - cartpole.generalise
@@ -121,27 +237,50 @@ stages:
 
   evaluate:
     # before and after learning, under the plant's capture rule and robot.evaluate.rules, and the keep test
-    foreach: [enac, no_line_search]
+    foreach:
+      robot-enac: {experiment: robot, variant: enac, plant: ball_interception}
+      robot-no_line_search: {experiment: robot, variant: no_line_search, plant: ball_interception}
     do:
       cmd: >-
-        ${python} -m pipeline.evaluate ${app} exp=robot variant=${item} in_dir=data/robot
-        out_dir=data/robot/evaluate/${item}
+        ${python} -m pipeline.evaluate ${app} exp=${item.experiment} variant=${item.variant} in_dir=data/${item.experiment}
+        out_dir=data/${item.experiment}/evaluate/${item.variant}
       deps:
-        - data/robot/train/${item}
-        - pipeline/evaluate.py
+        - data/${item.experiment}/train/${item.variant}
+        - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
+        - pipeline/evaluate.py
+        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
         - pipeline/io.py
-        - pipeline/experiments
-        - zpolicy
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
       params:
         - seed
-        - robot.plant
-        - robot.policy
-        - robot.train.start
-        - robot.evaluate
+        - policy_file
+        - ${item.experiment}.plant
+        - ${item.experiment}.policy
+        - ${item.experiment}.train.start
+        - ${item.experiment}.evaluate
       outs:
-        - data/robot/evaluate/${item}/evaluate.json
+        - data/${item.experiment}/evaluate/${item.variant}/evaluate.json
 
   analyse:
     # control analysis of the cart-pole policies: closed-loop poles, margins, sensitivity, region of attraction
@@ -151,18 +290,43 @@ stages:
       - data/cartpole/anchor.json
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
+      - pipeline/__init__.py
       - pipeline/analyse.py
       - pipeline/analysis.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/analysis.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
       - cartpole.plant
       - cartpole.policy
-      - cartpole.learners
-      - cartpole.generalise
+      - seed
+      - cartpole.learners     # their horizons
+      - cartpole.train.start
       - cartpole.analyse
     outs:
       - data/cartpole/analysis.json
@@ -177,15 +341,38 @@ stages:
       - data/cartpole/initial.json
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
-      - pipeline/render_analysis.py
-      - pipeline/figures.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
+      - pipeline/figures.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - pipeline/render_analysis.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
-      - cartpole.learners
+      - seed
+      - cartpole.plant
+      - cartpole.policy
       - cartpole.generalise
     outs:
       - reports/figures/analysis_spectral_radius.png:
@@ -206,12 +393,34 @@ stages:
     deps:
       - data/cartpole/train/reg
       - data/cartpole/generalise.json
-      - pipeline/references.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - pipeline/references.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/references.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
       - seed
       - cartpole.plant
@@ -231,13 +440,36 @@ stages:
       - data/cartpole/initial.json
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
-      - pipeline/media.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/media.py
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/policy.py
+      - zpolicy/render.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
       - cartpole.plant
       - cartpole.policy
       - cartpole.train.start
@@ -253,13 +485,37 @@ stages:
     deps:
       - data/robot/initial.json
       - data/robot/train/enac
-      - pipeline/media.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/robot.py
       - pipeline/io.py
-      - pipeline/experiments
-      - zpolicy
+      - pipeline/media.py
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/ball_interception/__init__.py
+      - zpolicy/plants/ball_interception/ball_interception.xml
+      - zpolicy/plants/ball_interception/model.py
+      - zpolicy/plants/base.py
+      - zpolicy/policy.py
+      - zpolicy/render.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
       - robot.plant
       - robot.policy
       - robot.train.start
@@ -277,14 +533,36 @@ stages:
       - data/cartpole/anchor.json
       - data/cartpole/initial.json
       - data/cartpole/demo.json
-      - pipeline/render.py
-      - pipeline/figures.py
-      - pipeline/metrics.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
+      - pipeline/figures.py
       - pipeline/io.py
-      - pipeline/experiments
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - pipeline/render.py
+      - pipeline/stats.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
       - cartpole.learners
     outs:
       - reports/figures/fig3.png:
@@ -306,13 +584,38 @@ stages:
       - data/robot/demo.npz
       - data/robot/demo.json
       - data/robot/initial.json
-      - pipeline/render.py
-      - pipeline/figures.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/robot.py
+      - pipeline/figures.py
       - pipeline/io.py
-      - pipeline/experiments
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - pipeline/render.py
+      - pipeline/stats.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/ball_interception/__init__.py
+      - zpolicy/plants/ball_interception/ball_interception.xml
+      - zpolicy/plants/ball_interception/model.py
+      - zpolicy/plants/base.py
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
+      - seed
       - robot.plant
       - robot.learners
       - robot.evaluate
@@ -350,12 +653,41 @@ stages:
       - reports/figures/fig4_time.png
       - reports/figures/fig5.png
       - reports/studies           # committed by `make studies`, never run by dvc repro
-      - pipeline/sweeps/study.py
-      - pipeline/stats.py
-      - pipeline/report.py
+      - pipeline/__init__.py
       - pipeline/app.py
       - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/experiments/base.py
+      - pipeline/experiments/cartpole.py
+      - pipeline/experiments/robot.py
       - pipeline/io.py
+      - pipeline/metrics.py
+      - pipeline/numerics.py
+      - pipeline/report.py
+      - pipeline/stats.py
+      - pipeline/sweeps/__init__.py
+      - pipeline/sweeps/discover.py
+      - pipeline/sweeps/study.py
+      - pipeline/sweeps/tables.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/demonstrators.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/learn.py
+      - zpolicy/learner_config.py
+      - zpolicy/lifeline.py
+      - zpolicy/plants/__init__.py
+      - zpolicy/plants/ball_interception/__init__.py
+      - zpolicy/plants/ball_interception/ball_interception.xml
+      - zpolicy/plants/ball_interception/model.py
+      - zpolicy/plants/base.py
+      - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/policy.py
+      - zpolicy/rollout.py
+      - zpolicy/streams.py
     params:
       - seed
       - workers

@@ -16,7 +16,10 @@
   reproducibility (the section "Reproducibility" of ``smoke.md``): ``dvc status`` is clean, every
   file the run created is an output ``dvc.yaml`` declares, the report table is filled, and
   ``dvc repro --force`` a second time gives every output (``data/``, ``reports/``, ``dvc.lock``)
-  byte for byte again; any failure there fails the check too.
+  byte for byte again, and so does rerunning the cart-pole trainings (the chaotic unregularised
+  learner among them) from a shell that asks for other numerics (``OTHER_NUMERICS``: another
+  OpenBLAS kernel, two threads, numpy's baseline loops; the stages pin their own,
+  ``pipeline/numerics.py``); any failure there fails the check too.
 
 ``python ci/smoke.py update`` (``make smoke``):
   the same smoke run, then copy its ``params.yaml`` and ``reports/metrics/*.json`` into
@@ -207,7 +210,30 @@ def reproducibility(repo: Path, before: dict, log: Path) -> list[str]:
         if before.get(rel) != after.get(rel):
             problems.append(f"{rel} differs between two runs of the same commit"
                             + ("" if rel in before and rel in after else " (present in one run only)"))
-    return problems
+    return problems + other_numerics(repo, after, log)
+
+
+# A caller whose shell asks for other numerics than the pin (pipeline/numerics.py): another OpenBLAS
+# kernel (Prescott runs on every x86-64), two BLAS threads, numpy's baseline loops only.
+OTHER_NUMERICS = {"OPENBLAS_CORETYPE": "Prescott", "OPENBLAS_NUM_THREADS": "2", "OMP_NUM_THREADS": "2",
+                  "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}
+CHAOTIC = ("train@cartpole-reg", "train@cartpole-unreg")  # the unregularised learner amplifies any rounding
+
+
+def other_numerics(repo: Path, before: dict, log: Path) -> list[str]:
+    """Problems when the cart-pole trainings, rerun from a shell with other numerics, change a byte."""
+    with open(log, "a") as fh:
+        fh.write(f"$ {' '.join(f'{k}={v!r}' for k, v in OTHER_NUMERICS.items())} dvc repro --force --single-item "
+                 f"{' '.join(CHAOTIC)} (must reproduce every byte)\n")
+        fh.flush()
+        res = subprocess.run([str(BIN / "dvc"), "repro", "--force", "--single-item", *CHAOTIC], cwd=repo,
+                             env=dict(_env(repo), **OTHER_NUMERICS), stdout=fh, stderr=subprocess.STDOUT, text=True)
+    if res.returncode != 0:
+        return [f"the cart-pole trainings under other caller numerics failed with exit code {res.returncode} "
+                f"(log {log})"]
+    after = snapshot(repo)
+    return [f"{rel} differs when the caller's shell sets {', '.join(OTHER_NUMERICS)} (the pin did not hold)"
+            for rel in sorted(set(before) | set(after)) if before.get(rel) != after.get(rel)]
 
 
 def dvc(repo: Path, *args: str) -> str:
@@ -286,7 +312,9 @@ def check(out: Path, keep: bool) -> int:
     md += [(out / "verdict.md").read_text().rstrip(), "", params_md_verdict.rstrip(), "", "### Reproducibility", ""]
     md += ([f"**FAIL**: {p}" for p in problems] if problems else
            ["pass: `dvc status` clean, every written file is a declared output, the report table is filled, "
-            "and a second `dvc repro --force` reproduced every file of data/, reports/ and dvc.lock byte for byte."])
+            "a second `dvc repro --force` reproduced every file of data/, reports/ and dvc.lock byte for byte, "
+            "and so did the cart-pole trainings rerun from a shell that sets other numerics "
+            f"({', '.join(f'{k}={v}' for k, v in OTHER_NUMERICS.items())})."])
     md += ["",
            "### Params (`dvc params diff`)", "",
            params_md.strip() if _nonempty(params_json) else "No smoke parameter changed.", "",

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
 
-from pipeline import experiments
+from pipeline import experiments, numerics
 from zpolicy import lifeline
 from pipeline.config import ConfigError, RunConfig, plain, typed
 from pipeline.io import ROOT, Folder, atomic_write, json_bytes
@@ -79,35 +79,78 @@ def expand_shorthand(argv: list) -> tuple[list, dict]:
 def _precheck(argv: list) -> None:
     """Compose and type a single run's config before Hydra starts, so that a mistake is one line and
     Hydra creates no run directory. A multirun's jobs are checked by each job (``task``)."""
+    takes_value = ("--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp", "--info", "-i",
+                   "--experimental-rerun", "--package", "-p")
+    _check_overrides([arg for i, arg in enumerate(argv)
+                      if not (arg.startswith("-") or (i > 0 and argv[i - 1] in takes_value))])
+    if any(a.startswith("-") for a in argv):
+        return  # multirun, --help, --cfg, --config-dir ...: Hydra's own handling
+    overrides = [a for a in argv if not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
+    load(compose_config(overrides))
+
+
+def compose_config(overrides=()):
+    """``conf/`` composed with ``overrides`` (Hydra's compose API: no run directory, no logging set up).
+
+    Raises
+    ------
+    ConfigError
+        One line for what Hydra or OmegaConf refused: an option a group does not have (naming the
+        group and its options), a key the config does not have, a malformed override.
+    """
     from hydra import compose, initialize_config_dir
-    from hydra.core.override_parser.overrides_parser import OverridesParser
     from hydra.errors import HydraException
     from omegaconf.errors import OmegaConfBaseException
 
+    overrides = list(overrides)
+    _check_overrides(overrides)
+    try:
+        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+            return compose(config_name="config", overrides=overrides)
+    except (HydraException, OmegaConfBaseException, ValueError) as err:
+        raise ConfigError(_composition_error(err, overrides)) from None
+
+
+def _check_overrides(overrides: list) -> None:
+    """Raise ConfigError quoting the first override Hydra's grammar does not parse."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
     parser = OverridesParser.create()
-    takes_value = ("--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp", "--info", "-i",
-                   "--experimental-rerun", "--package", "-p")
-    for i, arg in enumerate(argv):
-        if arg.startswith("-") or (i > 0 and argv[i - 1] in takes_value):
-            continue
+    for arg in overrides:
         try:
             parser.parse_overrides([arg])
         except HydraException as err:
             raise ConfigError(f"override {arg!r} is malformed: {' '.join(str(err).split())}") from None
-    if any(a.startswith("-") for a in argv):
-        return  # multirun, --help, --cfg, --config-dir ...: Hydra's own handling
-    overrides = [a for a in argv if not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
-    try:
-        with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=overrides)
-    except (HydraException, OmegaConfBaseException, ValueError) as err:
-        text = " ".join(str(err).split())
-        unknown = re.match(r"Could not override '([^']+)'", text)
-        if unknown:
-            text = (f"{unknown.group(1)} is not a config key (`python -m pipeline.<stage> --help`; README, "
-                    "\"Configuration reference\")")
-        raise ConfigError(text) from None
-    load(cfg)
+
+
+def _group_options(group: str) -> list:
+    """The options of the config group ``group`` of ``conf/`` (its YAML files), [] if it is none."""
+    folder = CONF / group
+    return sorted(p.stem for p in folder.glob("*.yaml")) if folder.is_dir() else []
+
+
+def _composition_error(err: Exception, overrides: list) -> str:
+    """Hydra's or OmegaConf's error as one line naming the key (or group) as typed."""
+    from hydra.errors import MissingConfigException
+
+    text = " ".join(str(err).split())
+    typed_keys = [o.split("=", 1)[0].lstrip("+~") for o in overrides]
+    missing = getattr(err, "missing_cfg_file", None) if isinstance(err, MissingConfigException) else None
+    if missing and "/" in missing:
+        group, option = missing.rsplit("/", 1)
+        key = next((k for k in typed_keys if k.split("@", 1)[0] == group), group)
+        options = list(err.options or []) or _group_options(group)
+        return f"{key}: no option {option!r}" + (f"; options: {', '.join(options)}" if options else "")
+    unknown = re.match(r"Could not override '([^']+)'", text)
+    if unknown:
+        key = unknown.group(1)
+        if "No match in the defaults list" in text and _group_options(key):
+            return (f"{key}: a config group with no default here; add one with +{key}=<option> (options: "
+                    f"{', '.join(_group_options(key))})")
+        return (f"{key} is not a config key (`python -m pipeline.<stage> --help`; README, "
+                "\"Configuration reference\")")
+    return text.split(" Config search path:", 1)[0]
 
 
 @dataclass
@@ -134,12 +177,12 @@ class Run:
         return bool(self.config.progress) and sys.stderr.isatty()
 
     def label(self) -> str:
-        """``train@cartpole-reg``, ``render@robot``, ``report``: the stage module, @ the experiment (and learner,
-        for the stages run once per learner)."""
+        """``train@cartpole-reg``, ``evaluate@robot-enac``, ``render@robot``, ``report``: the stage module, @ the
+        experiment (and learner, for the stages run once per learner)."""
         if self.stage in _WHOLE_PIPELINE:
             return self.stage
         if self.stage in ("train", "evaluate"):
-            return f"train@{self.config.exp}-{self.experiment.learner(self.config.variant)[0]}"
+            return f"{self.stage}@{self.config.exp}-{self.experiment.learner(self.config.variant)[0]}"
         return f"{self.stage}@{self.config.exp}"
 
     def require_inputs(self, what: str) -> Folder:
@@ -149,8 +192,14 @@ class Run:
         return self.inputs
 
 
-def load(cfg) -> tuple[RunConfig, dict]:
-    """The whole composed config, typed: the run keys and every experiment's section."""
+def load(cfg, only_run_experiment: bool = False) -> tuple[RunConfig, dict]:
+    """The whole composed config, typed: the run keys and every experiment's section.
+
+    With ``only_run_experiment``, only the section of ``exp`` is typed (and only its module
+    imported): what a stage of one experiment runs on, so that its import closure, and so its
+    ``dvc.yaml`` deps, hold no other experiment's code. The others are checked by
+    ``python -m pipeline.compose --check`` (``make repro``) and by every hand run.
+    """
     root = plain(cfg)
     if not isinstance(root, dict):
         raise ConfigError(f"the config must be a mapping, got {type(root).__name__}")
@@ -165,7 +214,8 @@ def load(cfg) -> tuple[RunConfig, dict]:
         raise ConfigError(f"{missing[0]} is missing: the config has no section for experiment {missing[0]!r}")
     if run.exp not in names:
         raise ConfigError(f"exp must be one of {', '.join(names)}, got {run.exp!r}")
-    sections = {n: experiments.get(n).parse(root[n], n) for n in names}
+    sections = {n: experiments.get(n).parse(root[n], n) for n in names
+                if not only_run_experiment or n == run.exp}
     if run.variant is not None and run.variant not in sections[run.exp].learners:
         raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
                           f"{', '.join(sections[run.exp].learners)}")
@@ -185,7 +235,11 @@ def stage(name: str, outputs):
 
     ``outputs``: the file names the stage writes under ``out_dir``, or a function of the
     experiment class giving them. Every config mistake ends the app with one line
-    ``error: <key>: <what>`` on stderr and exit status 2; a failed stage with exit 1.
+    ``error: <key>: <what>`` on stderr and exit status 2; a failed stage (``OSError``, such as an
+    output folder that is not writable, found before any work; ``ValueError``; ``KeyError``) with
+    ``error: <stage>: <what>`` and exit status 1 (``HYDRA_FULL_ERROR=1`` shows the traceback
+    instead); Ctrl-C with ``interrupted: <stage@exp>; nothing written to <out_dir>`` and exit
+    status 130, after removing the outputs the stage had written.
     """
     import hydra
 
@@ -194,18 +248,22 @@ def stage(name: str, outputs):
             if not logging.getLogger().handlers:
                 logging.basicConfig(level=logging.INFO, format="%(message)s", stream=sys.stdout)
             start = time.perf_counter()
+            _report_numerics(name)
             lifeline.watch_parent()  # no orphan when dvc, a launcher or the shell dies
+            run = None
             try:
                 run = _prepare(name, outputs, cfg)
                 if run is None:
                     return  # a resumed sweep's job that had finished
                 fn(run)
+            except KeyboardInterrupt:
+                _interrupted(name, run)
             except ConfigError as err:
                 _fail(f"error: {_as_typed(str(err), _TYPED_AS)}", 2)
-            except (FileExistsError, FileNotFoundError, ValueError) as err:
+            except (OSError, ValueError, KeyError) as err:  # OSError: FileExistsError, PermissionError, ...
                 if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise
-                _fail(f"error: {name}: {err} (HYDRA_FULL_ERROR=1 shows the traceback)", 1)
+                _fail(f"error: {name}: {_one_line(err)} (HYDRA_FULL_ERROR=1 shows the traceback)", 1)
             _record_time(run, time.perf_counter() - start)
             if run.job is not None:
                 _write_job(run.out.root, run.job, complete=True)
@@ -221,9 +279,14 @@ def stage(name: str, outputs):
                 _precheck(argv)
             except ConfigError as err:
                 _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
+            except KeyboardInterrupt:
+                _interrupted(name, None)
             # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
             sys.argv = [sys.argv[0]] + argv + [f"hydra.job.name={name}"]
-            hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
+            try:
+                hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
+            except KeyboardInterrupt:  # before the task started (the task reports its own)
+                _interrupted(name, None)
 
         main.__doc__ = fn.__doc__
         return main
@@ -234,17 +297,47 @@ def stage(name: str, outputs):
 _TYPED_AS: dict = {}
 
 
+def _report_numerics(stage_name: str) -> None:
+    """One line: the pinned kernels the stage runs on, or, once, why the pin does not hold here."""
+    current = numerics.state()
+    problems = numerics.check(current)
+    if problems:
+        log.warning("warning: %s: numerics not pinned (%s); results may differ in the last digits from the "
+                    "committed ones", stage_name, "; ".join(problems))
+    else:
+        log.info("numerics: %s", numerics.describe(current))
+
+
 def _fail(message: str, status: int):
     """One line on stderr and the exit status; SystemExit passes through Hydra's error report."""
     print(message, file=sys.stderr, flush=True)
     raise SystemExit(status)
 
 
+def _one_line(err: BaseException) -> str:
+    """An error's message on one line; a KeyError's names its kind (its message is only the key)."""
+    text = f"KeyError: {err}" if isinstance(err, KeyError) else str(err)
+    return " ".join(text.split()) or type(err).__name__
+
+
+def _interrupted(name: str, run: Run | None):
+    """Ctrl-C: remove what the stage wrote, say so in one line, exit 130 (128 + SIGINT, as a shell does)."""
+    if run is None:
+        _fail(f"interrupted: {name}; nothing written", 130)
+    run.out.discard()
+    try:
+        label = run.label()
+    except (ConfigError, KeyError, ValueError):
+        label = name
+    _fail(f"interrupted: {label}; nothing written to {run.out.root}", 130)
+
+
 def _prepare(name: str, outputs, cfg) -> Run | None:
-    run_cfg, sections = load(cfg)
+    run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE)
     exp_cls = experiments.get(run_cfg.exp)
     declared = outputs(exp_cls) if callable(outputs) else outputs
     out = _output_folder(run_cfg, declared)
+    out.check_writable()  # before any work: a stage that cannot write would lose it all at the end
     job = _sweep_job(run_cfg)
     if job is not None and not resume_job(out, job, run_cfg.resume):
         return None
@@ -333,7 +426,7 @@ def _record_time(run: Run, seconds: float) -> None:
     label = run.label()
     log.info("%s: %.1f s", label, seconds)
     finished = time.strftime("%Y-%m-%d %H:%M:%S", time.localtime())
-    record = {"stage": label, "seconds": round(seconds, 3), "finished": finished}
+    record = {"stage": label, "seconds": round(seconds, 3), "finished": finished, "numerics": numerics.state()}
     if run.timings is not None:
         run.timings.mkdir(parents=True, exist_ok=True)
         atomic_write(run.timings / f"{label}.json", json_bytes(record))

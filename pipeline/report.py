@@ -405,7 +405,8 @@ def build(inputs: Folder, params: dict) -> str:
 def main(run: app.Run) -> None:
     """Write REPORT.md from the pipeline's outputs (in_dir=reports)."""
     # exactly the keys of the stage's params: list in dvc.yaml (the others are per-stage choices)
-    params = {k: v for k, v in run.params.items() if k in ("seed", "workers", "profile", *run.sections)}
+    keep = ("seed", "workers", "profile", *run.sections)
+    params = {k: run.params[k] for k in run.params if k in keep}
     run.out.write_text("REPORT.md", build(run.require_inputs("metrics/*.json"), params))
     log.info("wrote %s", run.out.root / "REPORT.md")
 

@@ -24,7 +24,7 @@ def main(argv=None) -> int:
     if not records:
         print(f"no timings in {folder} (run `dvc repro` first)")
         return 0
-    frame = pd.DataFrame(records).rename(columns={"seconds": "wall time (s)"})
+    frame = pd.DataFrame(records)[["stage", "seconds", "finished"]].rename(columns={"seconds": "wall time (s)"})
     total = pd.DataFrame([{"stage": "total", "wall time (s)": frame["wall time (s)"].sum(), "finished": ""}])
     print(pd.concat([frame, total]).to_markdown(index=False, floatfmt=".1f"))
     return 0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import pipeline  # noqa: F401, I001  (first: pins the numerical environment before numpy loads; pipeline.numerics)
 import numpy as np
 import pytest
 

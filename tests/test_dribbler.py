@@ -6,7 +6,7 @@ import yaml
 
 from zpolicy.demonstrators import teleoperator_demo
 from zpolicy.plants.ball_interception import BallInterception, BallInterceptionParams, roller_frames
-from zpolicy.plants.ball_interception_model import ROLLER_RADIUS, ROLLERS
+from zpolicy.plants.ball_interception.model import ROLLER_RADIUS, ROLLERS
 
 PLANT = BallInterception()  # the dribbler and its capture rule (the defaults)
 PROXIMITY = BallInterception(BallInterceptionParams(capture_rule="proximity"))  # same physics, old rule
@@ -131,7 +131,8 @@ def test_reset_puts_the_rollers_at_rest_and_drives_them():
 
 
 def test_without_the_dribbler_the_physics_is_the_old_one_bit_for_bit():
-    # final states computed with the code before the dribbler (commit 1b53ad9), same starts and controls
+    # final states computed with the code before the dribbler (commit 1b53ad9), same starts and controls, under
+    # the pinned numerics (pipeline.numerics; numpy's sin below rounds differently with AVX-512 loops)
     m = LEGACY.model
     assert (m.nq, m.nv, m.nu, m.nsensor, m.npair, m.ngeom) == (10, 9, 3, 0, 0, 6)
     batch = LEGACY.batch(3)
@@ -142,9 +143,9 @@ def test_without_the_dribbler_the_physics_is_the_old_one_bit_for_bit():
         states.append(batch.state().copy())
     recorded_119_2 = [
         4.307775560746193, 1.4307978158597892, 0.43235605726961873, 4.898029006993513, 1.7141346885726843,
-        0.10994697915420715, -0.9808370501229253, -0.10269912308760111, 0.06442937112659958,
-        -0.15251369564542672, 0.6738721827626482, 0.3174498354967658, 0.05423444839618639, 0.971706847951109,
-        0.5102139556581234, -0.01880026112790416, -1.617253389735685, 9.39869399079302, -1.0716191500811314]
+        0.10994697915420715, -0.980837050122926, -0.10269912308760129, 0.06442937112660024,
+        -0.1525136956454267, 0.6738721827626482, 0.3174498354967658, 0.05423444839618638, 0.9717068479511086,
+        0.5102139556581228, -0.018800261127904207, -1.6172533897356862, 9.39869399079301, -1.0716191500811265]
     recorded_59_2 = [
         2.019249076948181, 0.6063839336210813, 0.2767319596055311, 2.8334576769238855, 0.8452380646636096,
         0.10998681753286331, 0.9626349943522313, 0.15217162311673574, -0.20272783395211122,

@@ -171,7 +171,9 @@ def _edit(params: dict, key: str, value=None, delete: bool = False) -> None:
 # (id, key, value or None to delete it)
 BROKEN_PARAMS = [
     ("missing-key", "robot.learners.enac.learning_rate", None),
-    ("unknown-key", "cartpole.plant.mass_cartt", 1.0),  # a section other than exp=robot's is checked too
+    # a stage types only its own experiment's section (its deps hold no other experiment's code); the
+    # whole file is checked by compose --check (make repro) and --validate
+    ("unknown-key", "cartpole.plant.mass_cartt", 1.0),
     ("unknown-top-level-key", "worker", 2),
 ]
 
@@ -198,7 +200,8 @@ def broken_params_runs(tmp_path_factory):
             return (name, how), (run(["-m", "pipeline.compose", "--validate", str(path)]), None)
         out = folder / "out"
         return (name, how), (run(["-m", "pipeline.train", "--config-dir", str(folder), "--config-name", "params",
-                                  f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null", "exp=robot",
+                                  f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null",
+                                  f"exp={'cartpole' if key.startswith('cartpole.') else 'robot'}",
                                   f"out_dir={out}"]), out)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
@@ -295,7 +298,7 @@ def test_dvc_yaml_foreach_expansion_is_complete():
     """The hand expansion finds the stages DVC runs (so the tests below check all of them)."""
     assert {"demonstrate@cartpole", "demonstrate@robot", "imitate@cartpole", "imitate@robot", "train@cartpole-reg",
             "train@cartpole-unreg", "train@robot-enac", "train@robot-no_line_search", "anchor", "generalise", "references",
-            "evaluate@enac", "evaluate@no_line_search", "fig3", "fig4_5", "report"} <= set(DVC_STAGES)
+            "evaluate@robot-enac", "evaluate@robot-no_line_search", "fig3", "fig4_5", "report"} <= set(DVC_STAGES)
     assert not [n for n, s in DVC_STAGES.items() if "${" in json.dumps(s)], "an unexpanded ${...} is left"
     run_modules = {parse_cmd(s["cmd"])[0].split(".", 1)[1] for s in DVC_STAGES.values()}
     assert run_modules == set(STAGE_MODULES)

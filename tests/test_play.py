@@ -26,7 +26,8 @@ from pipeline.app import CONF, load
 from pipeline.io import json_bytes, npz_bytes
 from zpolicy import policy_file
 from zpolicy.learn import train
-from zpolicy.plants import ball_interception_model, cartpole
+from zpolicy.plants import cartpole
+from zpolicy.plants.ball_interception import model as ball_interception_model
 from zpolicy.plants.ball_interception import BallInterception
 from zpolicy.render import gif_bytes, render_episode, write_gif
 from zpolicy.rollout import evaluate

@@ -13,7 +13,7 @@ from typing import Dict, List
 import numpy as np
 import pandas as pd
 
-from pipeline import figures, metrics, stats
+from pipeline import metrics
 from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
@@ -280,6 +280,7 @@ class CartPoleExperiment(Experiment):
 
     def render_analysis(self, inputs, out) -> dict:
         """The analysis figures and ``metrics/analysis.json``."""
+        from pipeline import figures  # the reporting, imported by the stages that draw only (dvc.yaml deps)
         from zpolicy.policy import ZPolicy
 
         summary, arrays = inputs.json("analysis.json"), inputs.npz("analysis.npz")
@@ -314,6 +315,8 @@ class CartPoleExperiment(Experiment):
         return summary
 
     def render(self, inputs, out) -> dict:
+        from pipeline import figures, stats  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+
         names = list(self.cfg.learners)
         hist = {v: inputs.npz(f"train/{v}/history.npz") for v in names}
         summaries = {v: inputs.json(f"train/{v}/summary.json") for v in names}

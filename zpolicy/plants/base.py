@@ -176,6 +176,27 @@ class MujocoPlant:
         """A ``batch_class`` of ``n_sims`` simulations stepped on ``nthread`` threads."""
         return self.batch_class(self, n_sims, nthread)
 
+    def check_starts(self, starts: Any) -> np.ndarray:
+        """``starts`` as floats, if they are start states an episode of the task may begin from.
+
+        The checks of the batch's ``reset`` (layout, finite values, a plant's own refusals), and those
+        a plant adds here for starts its ``reset`` accepts on purpose (a cart-pole batch can be put
+        beyond its failure limits, to test the failure rule; an episode cannot start there).
+
+        Parameters
+        ----------
+        starts : array_like, shape (n, start_dim)
+            One start state per row, in the plant's layout.
+
+        Raises
+        ------
+        ValueError
+            Naming the offending start and what was expected.
+        """
+        starts = np.asarray(starts, dtype=float)
+        self.batch(starts.shape[0] if starts.ndim == 2 and starts.shape[0] >= 1 else 1).reset(starts)
+        return starts
+
 
 class MujocoBatch:
     """Base of the plant batches: N simulations of ``plant.model`` in one ``mujoco.batch.Batch``.

@@ -13,7 +13,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import check_params
+from ..base import check_params
 
 __all__ = ["BallInterceptionParams", "build_model", "restitution", "roller_frames", "XML_PATH", "BUMPER_X",
            "CAPTURE_RULES", "ROLLERS"]

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import MujocoBatch, MujocoPlant, check_params, unstable_mask
+from ..base import MujocoBatch, MujocoPlant, check_params, unstable_mask
 
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
@@ -216,6 +216,29 @@ class CartPole(MujocoPlant):
     params_class = CartPoleParams
     batch_class = CartPoleBatch
     build_model = staticmethod(build_model)
+
+    def check_starts(self, starts: ArrayLike) -> np.ndarray:
+        """``starts`` as floats, if every episode may begin there: inside the failure limits.
+
+        :meth:`CartPoleBatch.reset` checks the layout only (a batch may be put anywhere, e.g. to
+        test the failure rule); an episode that starts with |x| >= ``x_limit`` or |angle| >=
+        ``angle_limit`` fails at its first step and measures nothing.
+
+        Raises
+        ------
+        ValueError
+            ``starts: row i, (x, angle) = (...), is outside the failure limits ...``, or the
+            reset's error for a malformed layout.
+        """
+        starts = super().check_starts(starts)
+        p = self.params
+        outside = (np.abs(starts[:, 0]) >= p.x_limit) | (np.abs(starts[:, 1]) >= p.angle_limit)
+        if outside.any():
+            i = int(np.flatnonzero(outside)[0])
+            raise ValueError(f"starts: row {i}, (x, angle) = ({starts[i, 0]:g}, {starts[i, 1]:g}), is outside the "
+                             f"failure limits |x| < {p.x_limit:g} m, |angle| < {p.angle_limit:g} rad: the episode "
+                             "would fail at its first step")
+        return starts
 
     def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int) -> np.ndarray | None:
         p = self.params

@@ -54,7 +54,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .ball_interception_model import (
+from .model import (
     BUMPER_X,
     ROLLER_RADIUS,
     XML_PATH,
@@ -63,7 +63,7 @@ from .ball_interception_model import (
     restitution,
     roller_frames,
 )
-from .base import MujocoBatch, MujocoPlant, unstable_mask
+from ..base import MujocoBatch, MujocoPlant, unstable_mask
 
 __all__ = [
     "BallInterception",

@@ -1,0 +1,198 @@
+"""dvc.yaml's deps and params are what the stages really import, open and read, no more and no less.
+
+One smoke ``dvc repro`` of the whole pipeline runs in a temporary copy with ``tests/probe`` on
+PYTHONPATH: its ``sitecustomize`` records, for every stage process, the modules of ``zpolicy/``
+and ``pipeline/`` it imported (transitively, at run time, lazy imports included), the files it
+opened for reading (the MJCF files among them) and the config keys the typed config handed out.
+Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
+
+- its code deps (under ``zpolicy/`` and ``pipeline/``) are exactly those files: nothing missing,
+  and no folder wider than what it imports;
+- every data file it opened is inside one of its deps;
+- every config key it read is in its ``params:``, and every ``params:`` entry is read (by the
+  stage, or for a ``foreach`` entry by one of its items);
+- adding a module that no stage imports leaves every stage cached; changing a module makes stale
+  exactly the stages that import it.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import copy_worktree
+from pipeline.app import ROOT
+
+PY = sys.executable
+BIN = Path(PY).parent
+PROBE = Path(__file__).resolve().parent / "probe"
+CODE = ("pipeline/", "zpolicy/")
+# keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
+PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume"}
+# files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
+# dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
+NOT_INPUTS = {"params.yaml", "dvc.lock"}
+
+
+def _env(repo: Path, probe_dir: Path | None = None) -> dict:
+    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "DVC_ROOT", "HYDRA_FULL_ERROR")}
+    env.update(DVC_NO_ANALYTICS="1", GIT_TERMINAL_PROMPT="0", PYTHONPATH=str(repo))
+    if probe_dir is not None:
+        env.update(PYTHONPATH=f"{PROBE}{os.pathsep}{repo}", ZPOLICY_PROBE_DIR=str(probe_dir))
+    return env
+
+
+def _run(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subprocess.CompletedProcess:
+    res = subprocess.run(args, cwd=repo, env=_env(repo, probe_dir), capture_output=True, text=True, timeout=timeout)
+    assert res.returncode == 0, f"{' '.join(map(str, args))}:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
+    return res
+
+
+def _git(repo: Path, *args: str) -> None:
+    subprocess.run(["git", "-c", "user.email=t@localhost", "-c", "user.name=t", *args], cwd=repo, check=True,
+                   capture_output=True)
+
+
+def dvc_status(repo: Path) -> set:
+    """The stages ``dvc status`` finds stale."""
+    return set(json.loads(_run([str(BIN / "dvc"), "status", "--json"], repo).stdout or "{}"))
+
+
+@pytest.fixture(scope="module")
+def probed(tmp_path_factory):
+    """(repo copy, {stage: probe record}, {stage: DVC stage}) after a probed smoke ``dvc repro``."""
+    from dvc.repo import Repo
+
+    base = tmp_path_factory.mktemp("deps")
+    repo = copy_worktree(base / "repo")
+    (repo / ".venv").symlink_to(ROOT / ".venv")
+    (repo / "dvc.lock").unlink()
+    _git(repo, "init", "-q")
+    _git(repo, "add", "-A")
+    _git(repo, "commit", "-qm", "copy")
+    _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
+    probe_dir = base / "probe"
+    probe_dir.mkdir()
+    _run([str(BIN / "dvc"), "repro"], repo, probe_dir)
+    stages = {s.name: s for s in Repo(str(repo)).index.stages}
+    by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
+    records = {}
+    for path in sorted(probe_dir.glob("*.json")):
+        record = json.loads(path.read_text())
+        name = by_argv.get(tuple(record["argv"][1:]))
+        if name is not None:
+            assert name not in records, f"{name} ran twice"
+            records[name] = record
+    assert set(records) == set(stages), f"stages without a probe record: {sorted(set(stages) - set(records))}"
+    return repo, records, stages
+
+
+def _rel(repo: Path, paths) -> set:
+    root = str(repo) + os.sep
+    return {os.path.relpath(p, repo) for p in paths if p.startswith(root)}
+
+
+def code_closure(repo: Path, record: dict) -> set:
+    """The files of zpolicy/ and pipeline/ a stage imported or opened (the MJCF files, say)."""
+    modules = {p for p in _rel(repo, record["modules"]) if p.startswith(CODE)}
+    opened = {p for p in _rel(repo, record["opened"]) if p.startswith(CODE) and "__pycache__" not in p}
+    return modules | opened
+
+
+def _files(repo: Path, dep: str) -> set:
+    path = repo / dep
+    if path.is_dir():
+        return {str(p.relative_to(repo)) for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+    return {dep}
+
+
+def _deps(stage) -> list:
+    return [d.def_path for d in stage.deps if type(d).__name__ == "Dependency"]
+
+
+def _params(stage) -> list:
+    return [p for d in stage.deps if type(d).__name__ == "ParamsDependency" for p in d.params]
+
+
+def _group(name: str) -> str:
+    return name.split("@", 1)[0]
+
+
+@pytest.mark.slow
+def test_code_deps_are_exactly_what_each_stage_imports_and_opens(probed):
+    repo, records, stages = probed
+    wrong = {}
+    for name, stage in stages.items():
+        code = [d for d in _deps(stage) if d.startswith(CODE)]
+        missing_paths = [d for d in code if not (repo / d).exists()]
+        declared = set().union(*(_files(repo, d) for d in code)) if code else set()
+        expected = code_closure(repo, records[name])
+        if declared != expected or missing_paths:
+            wrong[name] = {"missing": sorted(expected - declared), "not imported": sorted(declared - expected),
+                           "no such path": missing_paths}
+    assert not wrong, "code deps of dvc.yaml differ from the imports:\n" + json.dumps(wrong, indent=1)
+
+
+@pytest.mark.slow
+def test_every_data_file_a_stage_opens_is_inside_one_of_its_deps(probed):
+    repo, records, stages = probed
+    wrong = {}
+    for name, stage in stages.items():
+        outs = [o.def_path for o in stage.outs]
+        deps = _deps(stage)
+        opened = {p for p in _rel(repo, records[name]["opened"])
+                  if not p.startswith((*CODE, ".venv/", ".git/", ".dvc/")) and p not in NOT_INPUTS}
+        inside = lambda p, roots: any(p == r or p.startswith(r.rstrip("/") + "/") for r in roots)  # noqa: E731
+        missing = sorted(p for p in opened if not inside(p, deps) and not inside(p, outs))
+        if missing:
+            wrong[name] = missing
+    assert not wrong, f"files opened but not declared as deps: {wrong}"
+
+
+@pytest.mark.slow
+def test_params_are_exactly_the_keys_each_stage_reads(probed):
+    repo, records, stages = probed
+    missing, unread = {}, {}
+    read_by_group: dict = {}
+    for name, stage in stages.items():
+        read = {k for k in records[name]["params"] if k.split(".", 1)[0] not in PLUMBING}
+        declared = _params(stage)
+        covered = lambda key: any(key == p or key.startswith(p + ".") for p in declared)  # noqa: E731
+        if [k for k in read if not covered(k)]:
+            missing[name] = sorted(k for k in read if not covered(k))
+        for p in declared:
+            hit = any(k == p or k.startswith(p + ".") for k in read)
+            read_by_group.setdefault((_group(name), p.split(".", 1)[-1] if "@" in name else p), []).append(hit)
+    # a foreach entry (``${item.experiment}.train.start``) counts as read when one of its items reads it
+    unread = sorted(f"{group}: {p}" for (group, p), hits in read_by_group.items() if not any(hits))
+    assert not missing, f"keys read but not in params: {json.dumps(missing, indent=1)}"
+    assert not unread, f"params: entries that no run of the stage reads: {unread}"
+
+
+@pytest.mark.slow
+def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly_its_importers(probed):
+    repo, records, stages = probed
+    assert dvc_status(repo) == set(), "the smoke run left a stale stage"
+    for new in ("zpolicy/plants/new_plant/__init__.py", "zpolicy/new_module.py", "pipeline/experiments/newexp.py",
+                "pipeline/new_tool.py"):
+        (repo / new).parent.mkdir(parents=True, exist_ok=True)
+        (repo / new).write_text('"""A module no stage imports."""\n')
+    assert dvc_status(repo) == set(), "adding a module no stage imports made stages stale"
+    for changed in ("pipeline/stats.py", "pipeline/metrics.py", "zpolicy/plants/ball_interception/model.py",
+                    "zpolicy/plants/cartpole/cartpole.xml", "zpolicy/policy_file.py", "pipeline/figures.py"):
+        path = repo / changed
+        before = path.read_bytes()
+        path.write_bytes(before + (b"\n<!-- changed -->\n" if changed.endswith(".xml") else b"\n# changed\n"))
+        try:
+            importers = {n for n, r in records.items() if changed in code_closure(repo, r)}
+            assert importers, f"no stage imports {changed}: pick another module for this test"
+            assert dvc_status(repo) == importers, changed
+        finally:
+            path.write_bytes(before)
+    assert dvc_status(repo) == set()
