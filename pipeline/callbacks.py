@@ -19,10 +19,15 @@ def claim(folder: Path, what: str) -> None:
     """Take ``folder`` for this process: an exclusive ``flock`` on ``folder/.claim``, held until exit.
 
     The kernel drops the lock when the process ends, however it ends, so a killed run
-    leaves no stale claim. Raises SystemExit when another live process holds it.
+    leaves no stale claim. Raises SystemExit (one line) when another live process holds it, or
+    when the folder cannot be created or written into.
     """
-    folder.mkdir(parents=True, exist_ok=True)
-    fd = os.open(folder / CLAIM, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd = os.open(folder / CLAIM, os.O_RDWR | os.O_CREAT, 0o644)
+    except OSError as err:
+        raise SystemExit(f"error: {what} directory {folder} is not writable ({err.strerror or err}); choose another "
+                         f"one with hydra.{what}.dir=...") from None
     try:
         fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:

@@ -13,17 +13,20 @@ import sys
 
 from omegaconf import OmegaConf
 
-from pipeline.app import CONF, ROOT, load
+from pipeline.app import ROOT, compose_config, load
 from pipeline.config import ConfigError
 from pipeline.io import atomic_write
 
 
 def compose(overrides=()) -> str:
-    from hydra import compose as hydra_compose
-    from hydra import initialize_config_dir
+    """``conf/`` composed with ``overrides``, checked as every stage checks it, as YAML.
 
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = hydra_compose(config_name="config", overrides=list(overrides))
+    Raises
+    ------
+    ConfigError
+        One line naming the key, or the group and its options (:func:`pipeline.app.compose_config`).
+    """
+    cfg = compose_config(overrides)
     load(cfg)
     return OmegaConf.to_yaml(cfg, resolve=True)
 

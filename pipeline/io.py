@@ -10,10 +10,12 @@ leaves either the whole file or none.
 
 from __future__ import annotations
 
+import errno
 import fnmatch
 import io
 import json
 import math
+import tempfile
 import zipfile
 import zlib
 from functools import lru_cache
@@ -212,6 +214,7 @@ class Folder:
         self.root = Path(root)
         self.declared = None if declared is None else tuple(declared)
         self.hint = hint
+        self.written: list = []  # the files this object wrote, in order (see discard)
 
     def __repr__(self):
         return f"Folder({str(self.root)!r})"
@@ -287,6 +290,49 @@ class Folder:
         return arrays
 
     # ----------------------------------------------------------------- outputs
+    def check_writable(self) -> None:
+        """Refuse, before any work, a folder that cannot be created or written into.
+
+        It is tried, not asked: the folder is created (as the first write would) and a temporary
+        file opened in it and removed. ``os.access`` says yes to root for a folder it cannot write,
+        e.g. under ``/proc`` or on a read-only bind mount.
+
+        Raises
+        ------
+        OSError
+            Of the kind that occurred (``PermissionError``, ``NotADirectoryError``, ...), one line
+            naming the folder: ``<folder> is not writable (<why>); ...``.
+        """
+        try:
+            if self.root.exists() and not self.root.is_dir():
+                raise NotADirectoryError(errno.ENOTDIR, "it is a file, not a folder")
+            self.root.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=self.root, prefix=".write-test-"):
+                pass
+        except OSError as err:
+            raise type(err)(f"{self.root} is not writable ({err.strerror or err}); choose another output "
+                            "directory (out_dir=... or hydra.run.dir=...)") from None
+
+    def discard(self) -> list:
+        """Remove every file this object wrote, and the declared folders left empty; returns their paths.
+
+        What an interrupted stage calls so that it leaves no partial set of outputs (each file is
+        whole, being written atomically, but some would be missing).
+        """
+        removed = []
+        for path in reversed(self.written):
+            try:
+                path.unlink()
+                removed.append(path)
+            except FileNotFoundError:
+                pass
+        self.written.clear()
+        for name in self.declared or ():
+            folder = self.root / name
+            if name.endswith("/") and folder.is_dir() and not any(folder.iterdir()):
+                folder.rmdir()
+        return removed
+
     def check_fresh(self) -> None:
         """Refuse, before any work, when a declared output already exists."""
         for name in self.declared or ():
@@ -310,7 +356,9 @@ class Folder:
         return path
 
     def write_bytes(self, name: str, data: bytes) -> Path:
-        return atomic_write(self._target(name), data)
+        path = self._target(name)
+        self.written.append(path)  # first: an interrupt right after the write still finds it
+        return atomic_write(path, data)
 
     def write_json(self, name: str, data: dict) -> Path:
         """JSON output; a metrics file (``metrics/*.json``) must hold finite numbers only."""

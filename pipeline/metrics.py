@@ -80,6 +80,27 @@ def below_start(eval_reward) -> np.ndarray:
     return ~(eval_reward[:, -1] >= eval_reward[:, 0])
 
 
+def runs_without_step(step_norm) -> np.ndarray:
+    """Which runs took no step in any of their updates: theta never moved.
+
+    Parameters
+    ----------
+    step_norm : array_like, shape (runs, updates)
+        ``History.step_norm``: the norm of each update's step, 0 for an update that took none
+        (skipped, rejected by the guard, or a zero gradient estimate, as when the exploration
+        noise ``policy.sigma`` is too small to change any return).
+
+    Returns
+    -------
+    np.ndarray of bool, shape (runs,)
+        True when every step norm of the run is 0. With no update (zero columns), False.
+    """
+    step_norm = np.asarray(step_norm, dtype=float)
+    if step_norm.ndim != 2:
+        raise ValueError(f"step_norm must have shape (runs, updates), got shape {step_norm.shape}")
+    return np.zeros(step_norm.shape[0], bool) if step_norm.shape[1] == 0 else ~np.any(step_norm > 0, axis=1)
+
+
 def learning_faults(h) -> dict:
     """What went wrong during learning, from a history (``History.arrays()`` or a loaded history.npz).
 
@@ -93,6 +114,8 @@ def learning_faults(h) -> dict:
         Updates that took no step: fewer than two usable trials, or the estimate or the step
         overflowed (``History.method`` says which).
     ``runs_with_skipped_updates``
+    ``runs_without_step``
+        Runs that took no step in any update (:func:`runs_without_step`): learning did nothing.
     ``unstable_policy_rounds``
         Rounds (run x update) whose policy has a pole on or outside the unit circle.
     ``runs_unstable_at_end``
@@ -109,6 +132,7 @@ def learning_faults(h) -> dict:
         "excluded_trials": int(np.sum(h["excluded"])),
         "skipped_updates": int(skipped.sum()),
         "runs_with_skipped_updates": int(skipped.any(axis=1).sum()) if skipped.ndim == 2 else 0,
+        "runs_without_step": int(runs_without_step(h["step_norm"]).sum()),
         "unstable_policy_rounds": int(np.sum(radius >= 1.0)),
         "runs_unstable_at_end": int(np.sum(radius[:, -1] >= 1.0)),
         "max_spectral_radius": float(radius.max()),

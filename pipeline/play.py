@@ -22,7 +22,8 @@ SOURCE is one of
 
 The experiment (``--exp``; default: the policy file's or the job's, else ``cartpole``) comes from
 ``conf/`` composed with ``--override`` (the stages' shorthand works: ``--override policy.sigma=2``),
-checked like every stage's config. The episode starts at ``--start`` (default ``<exp>.train.start``)
+checked like every stage's config. The episode starts at ``--start`` (default ``<exp>.train.start``;
+checked by the plant, ``MujocoPlant.check_starts``: a cart-pole start inside the failure limits)
 and runs ``--horizon`` steps (default the horizon of the learner ``variant``, the experiment's first
 unless ``--override variant=...``: the length of the training's evaluation episodes), without
 exploration or sensor noise. Printed: the source, the return, the
@@ -196,7 +197,7 @@ def _start(exp, text: str) -> np.ndarray:
     if not np.all(np.isfinite(start)):
         raise ConfigError(f"--start must be finite, got {text!r}")
     try:
-        exp.plant.batch(1).reset(start[None])
+        exp.plant.check_starts(start[None])  # the plant's layout and, e.g., the cart-pole's failure limits
     except ValueError as err:
         raise ConfigError(f"--start {text}: {err}") from None
     return start
@@ -311,21 +312,9 @@ def _as_typed(text: str, typed_as: dict) -> str:
 
 
 def _compose(overrides: list) -> dict:
-    from hydra import compose, initialize_config_dir
-    from hydra.errors import HydraException
     from omegaconf import OmegaConf
-    from omegaconf.errors import OmegaConfBaseException
 
-    try:
-        with initialize_config_dir(config_dir=str(app.CONF), version_base="1.3"):
-            cfg = compose(config_name="config", overrides=overrides)
-    except (HydraException, OmegaConfBaseException, ValueError) as err:
-        text = " ".join(str(err).split())
-        unknown = re.match(r"Could not override '([^']+)'", text)
-        if unknown:
-            text = f"{unknown.group(1)} is not a config key (README, \"Configuration reference\")"
-        raise ConfigError(text) from None
-    return OmegaConf.to_container(cfg, resolve=True)
+    return OmegaConf.to_container(app.compose_config(overrides), resolve=True)
 
 
 def _job_overrides(job: Path) -> list:

@@ -62,6 +62,12 @@ def main(run: app.Run) -> None:
                     "with an unstable policy (largest pole radius %.3g)", faults["skipped_updates"],
                     faults["runs_with_skipped_updates"], faults["excluded_trials"], faults["diverged_trials"],
                     faults["runs_unstable_at_end"], faults["final_spectral_radius_max"])
+    if faults["runs_without_step"]:
+        idle = hist.seed_index[metrics.runs_without_step(hist.step_norm)]
+        log.warning("warning: run(s) %s took no step in %d updates (every step norm is 0: zero gradient estimates, "
+                    "or steps skipped or rejected; %s.policy.sigma=%g, %s.learners.%s.learning_rate=%g)",
+                    ", ".join(str(int(i)) for i in idle), hist.step_norm.shape[1], exp.name, exp.cfg.policy.sigma,
+                    exp.name, variant, learner.learning_rate)
 
 
 def git_revision() -> str:

@@ -391,3 +391,216 @@ def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
                 os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
+
+
+# ------------------------------------------------------------ 6. one-line errors for every way a run ends
+
+
+@pytest.mark.parametrize("override, says", [
+    ("profile=doesnotexist", "profile: no option 'doesnotexist'; options: full, smoke"),
+    ("cartpole.nope=1", "cartpole.nope is not a config key"),
+])
+@pytest.mark.parametrize("program", ["compose", "train"])
+def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stage(tmp_path, program, override, says):
+    """compose printed Hydra's 57-line traceback; a stage named the option but not on its own line of options."""
+    extra = [f"--output={tmp_path / 'params.yaml'}"] if program == "compose" else [f"hydra.run.dir={tmp_path / 'r'}"]
+    res = run(["-m", f"pipeline.{program}", override, *extra], timeout=120)
+    assert res.returncode == 2, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], res.stderr[-2000:]
+    assert "Config search path" not in lines[0]
+    assert not (tmp_path / "params.yaml").exists() and not (tmp_path / "r").exists()
+
+
+def test_compose_names_the_group_as_typed_with_its_options():
+    from pipeline.compose import compose
+    from pipeline.config import ConfigError
+
+    with pytest.raises(ConfigError, match=r"^experiment@cartpole: no option 'nope'; options: cartpole, robot$"):
+        compose(["experiment@cartpole=nope"])
+    with pytest.raises(ConfigError, match=r"^sweep: a config group with no default here; add one with \+sweep="):
+        compose(["sweep=sigma"])
+    with pytest.raises(ConfigError, match=r"^override 'profile=\[' is malformed"):
+        compose(["profile=["])
+
+
+def _file_in_the_way(tmp_path: Path) -> Path:
+    (tmp_path / "a_file").write_text("")
+    return tmp_path / "a_file" / "out"  # no one, not even root, can create a folder inside a regular file
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("where", ["under a regular file", "under /proc"])
+def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where):
+    """It trained to the end and then died with a 20-line PermissionError traceback. Root may write into a
+    chmod 0o555 folder, and os.access says yes to root for /proc, so both cases are ones that really fail."""
+    out = _file_in_the_way(tmp_path) if where == "under a regular file" else Path(f"/proc/zpolicy-test-{os.getpid()}")
+    res = run(["-m", "pipeline.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
+               f"hydra.run.dir={tmp_path / 'run'}"])
+    assert res.returncode == 1, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"error: train: {out} is not writable"), res.stderr[-2000:]
+    assert "eval reward" not in res.stdout  # refused before training
+    assert not (tmp_path / "run" / "timings.json").exists()
+
+
+@pytest.mark.slow
+def test_an_unwritable_hand_run_directory_is_one_line(tmp_path):
+    run_dir = _file_in_the_way(tmp_path)
+    res = run(["-m", "pipeline.train", *SMOKE, f"hydra.run.dir={run_dir}"])
+    assert res.returncode == 1, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert lines == [f"error: run directory {run_dir} is not writable (Not a directory); choose another one with "
+                     "hydra.run.dir=..."], res.stderr[-2000:]
+
+
+_FAILING_STAGE = """
+import sys
+from pipeline import app
+
+@app.stage("probe", ("x.json",))
+def main(run):
+    raise {error}
+
+main()
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("error, says", [
+    ("KeyError('theta')", "error: probe: KeyError: 'theta'"),
+    ("PermissionError(13, 'Permission denied', '/data/x.json')", "error: probe: [Errno 13] Permission denied: "
+                                                                   "'/data/x.json'"),
+    ("OSError(28, 'No space left on device')", "error: probe: [Errno 28] No space left on device"),
+])
+def test_a_stage_raising_oserror_or_keyerror_fails_in_one_line(tmp_path, error, says):
+    args = ["-c", _FAILING_STAGE.format(error=error), "profile=smoke", f"hydra.run.dir={tmp_path / 'r'}"]
+    res = run(args, timeout=120)
+    assert res.returncode == 1, res.stderr[-2000:]
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(says), res.stderr[-2000:]
+    full = subprocess.run([PY, *args[:2], "profile=smoke", f"hydra.run.dir={tmp_path / 'full'}"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=120, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    assert full.returncode == 1 and "Traceback" in full.stderr, full.stderr[-2000:]
+
+
+def test_an_interrupted_folder_discards_what_it_wrote(tmp_path):
+    (tmp_path / "theirs.txt").write_text("not ours")
+    out = Folder(tmp_path, declared=["history.npz", "summary.json", "policies/"])
+    out.write_json("summary.json", {"a": 1})
+    out.write_text("policies/run_00.json", "{}")
+    assert sorted(p.name for p in out.discard()) == ["run_00.json", "summary.json"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["theirs.txt"]
+
+
+def _read_until(stream, text: str, timeout: float) -> list:
+    """Lines of ``stream`` up to the first holding ``text``."""
+    import select
+
+    lines, end = [], time.monotonic() + timeout
+    while time.monotonic() < end:
+        ready, _, _ = select.select([stream], [], [], 0.2)
+        if ready:
+            line = stream.readline()
+            if not line:
+                break
+            lines.append(line)
+            if text in line:
+                return lines
+    raise AssertionError(f"no line with {text!r} within {timeout} s: {''.join(lines)[-2000:]}")
+
+
+@pytest.mark.slow
+def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_path):
+    """It printed ~170 lines of KeyboardInterrupt tracebacks from the stage and its two workers."""
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    proc = subprocess.Popen([PY, "-m", "pipeline.train", "exp=cartpole", "variant=unreg", "profile=smoke", "workers=2",
+                             "progress=false", "cartpole.learners.unreg.updates=300", f"out_dir={out}",
+                             f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    try:
+        _read_until(proc.stdout, "numerics", 60)  # the stage's first line (numerics: ... or its warning)
+        wait_for(lambda: len([p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]) == 2, 60,
+                 "two training workers")
+        time.sleep(1.0)
+        os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
+        stdout, stderr = proc.communicate(timeout=60)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+    after = [line for line in (stdout + stderr).splitlines() if line.strip()]
+    assert proc.returncode == 130, (proc.returncode, stderr[-3000:])
+    assert len(after) <= 2 and not any("Traceback" in line for line in after), stdout + stderr
+    assert f"interrupted: train@cartpole-unreg; nothing written to {out}" in stderr
+    assert not out.exists() or list(out.iterdir()) == []
+    wait_for(lambda: not _group_alive(proc.pid), 10, "the workers to end")
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+    except ProcessLookupError:
+        return False
+    return True
+
+
+def test_a_run_without_a_single_step_is_counted():
+    from pipeline.metrics import learning_faults, runs_without_step
+
+    step_norm = np.array([[0.0, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.2, 0.0, 0.1]])
+    np.testing.assert_array_equal(runs_without_step(step_norm), [True, False, False])
+    np.testing.assert_array_equal(runs_without_step(np.zeros((2, 0))), [False, False])  # no update, no fault
+    h = _history_arrays(step_norm=np.array([[0.0, 0.0, 0.0], [0.0, 0.5, 0.0]]))
+    assert learning_faults(h)["runs_without_step"] == 1
+
+
+@pytest.mark.slow
+def test_a_training_that_takes_no_step_warns_once_and_records_it(tmp_path):
+    """policy.sigma=1e-12: every return is the same, so every gradient and step is 0; it said nothing."""
+    res = run(["-m", "pipeline.train", *SMOKE, "policy.sigma=1e-12", f"hydra.run.dir={tmp_path}"])
+    assert res.returncode == 0, res.stderr[-2000:]
+    warnings = [line for line in res.stdout.splitlines() if "took no step" in line]
+    assert len(warnings) == 1 and "run(s) 0, 1 took no step in 3 updates" in warnings[0], res.stdout
+    assert "cartpole.policy.sigma=1e-12" in warnings[0]
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["runs_without_step"] == 2
+    with np.load(tmp_path / "history.npz") as h:
+        assert np.all(h["step_norm"] == 0)
+
+
+def test_a_cart_pole_start_outside_the_failure_limits_is_refused_by_the_plant():
+    from zpolicy.plants.cartpole import CartPole
+
+    plant = CartPole()  # limits |x| < 2.4 m, |angle| < 0.7 rad
+    inside = [[0.5, 0.05, 3.0, -1.0], [-2.39, 0.69, 0.0, 0.0]]  # velocities have no limit
+    np.testing.assert_array_equal(plant.check_starts(inside), inside)
+    for row, start in enumerate([[1e9, 0.0], [2.4, 0.0], [0.0, -0.7], [0.0, 3.0]]):
+        with pytest.raises(ValueError, match=rf"^starts: row 1, \(x, angle\) = .*outside the failure limits "
+                                             r"\|x\| < 2.4 m, \|angle\| < 0.7 rad"):
+            plant.check_starts([[0.5, 0.05], start])
+    with pytest.raises(ValueError, match=r"starts must be \(1, 2\) rows"):
+        plant.check_starts([[0.5, 0.05, 1.0]])
+    # the batch itself may be put anywhere (tests of the failure rule do so): an episode may not start there
+    plant.batch(1).reset([[3.0, 1.0]])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("start, shown", [("[1e9,0]", "1e+09"), ("[0.5,-0.7]", "-0.7")])
+def test_play_refuses_a_cart_pole_start_outside_the_failure_limits_in_one_line(tmp_path, start, shown):
+    """``play start=[1e9,0]`` was accepted and 'failed' in one step."""
+    from pipeline import experiments
+    from pipeline.app import compose_config, load
+
+    config, sections = load(compose_config([]))
+    controller = experiments.get("cartpole")(sections["cartpole"], config.seed).controller
+    policy = tmp_path / "initial.json"  # what play checks of an imitation: its degrees and theta's size
+    policy.write_text(json.dumps({"theta": [0.0] * controller.n_params, "degrees": list(controller.degrees)}))
+    res = run(["-m", "pipeline.play", f"policy={policy}", f"start={start}"], timeout=120)
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith(f"error: --start {start.strip('[]')}: starts: row 0"), res.stderr
+    assert shown in lines[0] and "outside the failure limits" in lines[0]
+    assert res.stdout == ""  # no episode ran

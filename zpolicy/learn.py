@@ -13,6 +13,8 @@ import concurrent.futures as cf
 import enum
 import multiprocessing as mp
 import os
+import signal
+import threading
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, fields
 
@@ -496,6 +498,12 @@ def _worker(args):
     return train(*args[:-3], nthread=args[-3], progress=args[-2], position=args[-1])
 
 
+def _start_worker(parent: int) -> None:
+    """A training worker ignores Ctrl-C (its parent ends it) and ends with its parent (:func:`watch_parent`)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    watch_parent(parent)
+
+
 def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
                    cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
                    progress: bool = False) -> History:
@@ -503,6 +511,11 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
 
     The result equals a single-process :func:`train` of the same seeds, since every
     seed draws from its own streams.
+
+    The workers ignore SIGINT: a Ctrl-C (sent by the terminal to the whole process group)
+    interrupts this process only, which then terminates the workers and raises
+    ``KeyboardInterrupt``, so that the caller reports it once and no worker prints a traceback.
+    Any other error in a worker also ends the others at once and is raised here.
     """
     seed_indices = [int(s) for s in seed_indices]
     workers = max(1, min(int(workers), len(seed_indices)))
@@ -512,7 +525,29 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
     ctx = mp.get_context("spawn")
     jobs = [(plant, controller, theta0, start, cfg, root_seed, c, 1, progress, p) for p, c in enumerate(chunks)]
     # the workers end with this process (a killed stage leaves no orphan that keeps training)
-    with cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=watch_parent,
-                                initargs=(os.getpid(),)) as pool:
-        parts = list(pool.map(_worker, jobs))
+    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
+                                  initargs=(os.getpid(),))
+    try:
+        # map starts the workers now; started while SIGINT is ignored, they ignore it from their first
+        # instruction (an ignored signal stays ignored across exec), before their initializer runs
+        # (signal.signal works in the main thread only, and a handler not set from Python, None, could not
+        # be put back: then the initializer alone makes the workers ignore it)
+        previous = signal.getsignal(signal.SIGINT)
+        ignore = previous is not None and threading.current_thread() is threading.main_thread()
+        if ignore:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        try:
+            results = pool.map(_worker, jobs)
+        finally:
+            if ignore:
+                signal.signal(signal.SIGINT, previous)
+        parts = list(results)
+    except BaseException:
+        # interrupted, or a worker failed: end the other workers now rather than wait for their training
+        # (the executor has no public call for it before Python 3.14's terminate_workers)
+        for process in list((pool._processes or {}).values()):
+            process.terminate()
+        pool.shutdown(wait=True, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
     return History.concatenate(parts)
