@@ -314,10 +314,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py

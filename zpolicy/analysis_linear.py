@@ -14,17 +14,22 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from .controllers import SumController
+from .linearise import output_jacobian, step_jacobians
 from .plants.cartpole import CartPole
+from .plants.model import ModelPlant, parse_quantity
 from .policy import theta_to_ba
 
 __all__ = [
-    "linearise_plant", "policy_ss", "closed_loop", "closed_loop_matrix", "closed_loop_spectral_radius",
+    "linearise_plant", "linearise_model_plant", "policy_ss", "closed_loop", "closed_loop_matrix", "closed_loop_spectral_radius",
     "lqr_closed_loop_spectral_radius",
 ]
 
 
-def linearise_plant(plant: CartPole, eps: float = 1e-6) -> control.StateSpace:
+def linearise_plant(plant: CartPole | ModelPlant, eps: float = 1e-6) -> control.StateSpace:
     """Discrete-time linearisation of the MuJoCo cart-pole at upright rest over one control period.
+
+    A :class:`~zpolicy.plants.model.ModelPlant` goes to :func:`linearise_model_plant` (any model,
+    any integrator); what follows describes the cart-pole.
 
     Parameters
     ----------
@@ -59,6 +64,8 @@ def linearise_plant(plant: CartPole, eps: float = 1e-6) -> control.StateSpace:
 
         A = A1^n,    B = sum_{k=0}^{n-1} A1^k B1.
     """
+    if isinstance(plant, ModelPlant):
+        return linearise_model_plant(plant, eps)
     model = plant.model
     n_steps = int(plant.params.substeps)
     if model.nq != 2 or model.nv != 2 or model.na != 0 or model.nu != 1:
@@ -93,6 +100,51 @@ def linearise_plant(plant: CartPole, eps: float = 1e-6) -> control.StateSpace:
     C = np.hstack([np.eye(2), np.zeros((2, 2))])
     return control.ss(A, B, C, np.zeros((2, 1)), plant.control_period,
                       states=["x", "angle", "x_dot", "angle_dot"], inputs=["u"], outputs=["x", "angle"])
+
+
+def linearise_model_plant(plant: ModelPlant, eps: float = 1e-6, method: str = "auto") -> control.StateSpace:
+    """Discrete-time linearisation of a configured plant over one control period (:mod:`zpolicy.linearise`).
+
+    The point is the start distribution's centre (``params.start``: qpos, qvel) with u = 0, which
+    for a balancing task is the upright rest the references describe.
+
+    Parameters
+    ----------
+    plant : ModelPlant
+    eps : float
+        Centred finite-difference step (states, control and outputs).
+    method : str
+        ``"auto"`` (``mjd_transitionFD`` where MuJoCo supports the integrator, finite differences of
+        the control-period step for RK4), ``"transition"`` or ``"step"``.
+
+    Returns
+    -------
+    control.StateSpace
+        State: MuJoCo's tangent state (dq, qvel), 2 nv values; input u (the actuator's control,
+        limits ignored); outputs y: the controller inputs' quantities (e_i = w_i - y_i, so in
+        deviations from the point e = -y); D = 0; ``dt = plant.control_period``.
+    """
+    model = plant.model
+    centre = plant.params.start.centre(model)
+    qpos, qvel = centre[: model.nq], centre[model.nq :]
+    A, B = step_jacobians(model, plant.actuator_id, plant.params.substeps, qpos, qvel, 0.0, eps, method)
+    nv = model.nv
+    rows = []
+    for spec in plant.params.inputs.values():
+        q = parse_quantity(spec.quantity)
+        if q.kind in ("qpos", "qvel"):
+            j = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, q.name)
+            row = np.zeros(2 * nv)
+            row[int(model.jnt_dofadr[j]) + (nv if q.kind == "qvel" else 0)] = 1.0
+            rows.append(row)
+        else:
+            field, column = plant.inputs.columns[len(rows)]
+            rows.append(output_jacobian(model, lambda d, f=field, c=column: [np.ravel(getattr(d, f))[c]],
+                                        qpos, qvel, eps)[0])
+    names = [model.joint(model.dof_jntid[i]).name or f"dof{i}" for i in range(nv)]
+    return control.ss(A, B, np.vstack(rows), np.zeros((len(rows), 1)), plant.control_period,
+                      states=[f"d{n}" for n in names] + [f"{n}_dot" for n in names], inputs=["u"],
+                      outputs=list(plant.params.inputs))
 
 
 def _check_dt(dt) -> float:

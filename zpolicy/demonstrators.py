@@ -16,7 +16,88 @@ from .controllers import SumController
 if TYPE_CHECKING:
     from .plants.ball_interception import BallInterception
 
-__all__ = ["pd_sample_controllers", "Demonstration", "teleoperator_demo"]
+__all__ = ["pd_controllers", "pd_sample_controllers", "lqr_pd_gains", "lqg_controllers", "Demonstration", "teleoperator_demo"]
+
+
+def pd_controllers(dt: float, gains) -> tuple[SumController, np.ndarray]:
+    """Discrete PD laws on finite differences, one per controller input, as degree-2 FIR z-policies.
+
+    Input i reads e_i = w_i - y_i; its law is u_i = kp_i * y_i + kd_i * (y_i(t) - y_i(t-1)) / dt in
+    deviations from the reference (the cart-pole's sample controllers are the case of two inputs).
+
+    Parameters
+    ----------
+    dt : float
+        Control period, > 0.
+    gains : sequence of (kp, kd)
+        One pair per input, finite.
+
+    Returns
+    -------
+    controller : SumController
+        Degrees (2, ..., 2), noise-free.
+    theta : ndarray, shape (3 k,)
+    """
+    if not dt > 0:
+        raise ValueError(f"dt must be > 0, got {dt}")
+    gains = [tuple(g) for g in gains]
+    if not gains or any(len(g) != 2 or not np.all(np.isfinite(g)) for g in gains):
+        raise ValueError(f"gains must be one finite (kp, kd) pair per input, got {gains!r}")
+
+    def law(k, kd):
+        # u = -(k + kd/dt) e(t) + (kd/dt) e(t-1): theta = [w_e(t-1), w_e(t), w_u(t-1)]
+        return [kd / dt, -(k + kd / dt), 0.0]
+
+    theta = np.array([w for k, kd in gains for w in law(k, kd)], dtype=float)
+    return SumController((2,) * len(gains), 0.0), theta
+
+
+def lqr_pd_gains(plant_ss, q, r: float) -> list[tuple[float, float]]:
+    """A discrete LQR on a linearised plant, split into the per-input PD parts :func:`pd_controllers` runs.
+
+    The full-state law u = -K s on the tangent state s = (dq, qvel) is the sum over the inputs of
+    kp_i * y_i + kd_i * dy_i/dt with kp_i = -K[position of y_i], kd_i = -K[its velocity]; the PD laws
+    then replace the velocity by the backward difference of the position.
+
+    Parameters
+    ----------
+    plant_ss : control.StateSpace
+        From :func:`zpolicy.analysis.linearise_plant`: 2 nv states, one input, outputs that each read
+        one position coordinate (a row of C that is a unit vector on the first nv states).
+    q : sequence of float
+        Diagonal state weights, 2 nv values >= 0.
+    r : float
+        Control weight, > 0.
+
+    Raises
+    ------
+    ValueError
+        If an output is not a position coordinate, or a coordinate is no output (its gain would be
+        dropped), or the weights are malformed.
+    """
+    import control
+
+    A, B, C = (np.asarray(m, dtype=float) for m in (plant_ss.A, plant_ss.B, plant_ss.C))
+    n = A.shape[0]
+    nv = n // 2
+    q = np.asarray(q, dtype=float)
+    if q.shape != (n,) or not np.all(np.isfinite(q)) or q.min() < 0:
+        raise ValueError(f"q must be {n} finite weights >= 0 (one per state), got {q.tolist()}")
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"r must be finite and > 0, got {r!r}")
+    positions = []
+    for i, row in enumerate(C):
+        j = int(np.argmax(np.abs(row)))
+        if j >= nv or row[j] != 1.0 or np.count_nonzero(row) != 1:
+            raise ValueError(f"LQR split: output {i} is not one position coordinate (row of C {row.tolist()})")
+        positions.append(j)
+    missing = sorted(set(range(nv)) - set(positions))
+    if missing:
+        raise ValueError(f"LQR split: state coordinates {missing} are no controller input, their gains would be "
+                         "dropped; make every joint an input or use PD gains")
+    K, _, _ = control.dlqr(A, B, np.diag(q), np.array([[float(r)]]))
+    K = np.asarray(K, dtype=float).ravel()
+    return [(-K[j], -K[nv + j]) for j in positions]
 
 
 def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float,
@@ -35,15 +116,72 @@ def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float,
         Degrees (2, 2), noise-free.
     theta : ndarray, shape (6,)
     """
-    if not dt > 0:
-        raise ValueError(f"dt must be > 0, got {dt}")
+    return pd_controllers(dt, [(kx, kx_dot), (kangle, kangle_dot)])
 
-    def law(k, kd):
-        # u = -(k + kd/dt) e(t) + (kd/dt) e(t-1): theta = [w_e(t-1), w_e(t), w_u(t-1)]
-        return [kd / dt, -(k + kd / dt), 0.0]
 
-    theta = np.array(law(kx, kx_dot) + law(kangle, kangle_dot), dtype=float)
-    return SumController((2, 2), 0.0), theta
+def lqg_controllers(plant_ss, q, r: float, w, v) -> tuple[SumController, np.ndarray]:
+    """An LQG controller on a linearised plant, split into one z-policy per measured output.
+
+    A discrete LQR (state weights ``q``, control weight ``r``) on a current-estimate Kalman filter
+    (process noise covariance ``diag(w)``, measurement noise ``diag(v)``): with the filter's state
+    x_t = (estimate at t-1), the controller is x_(t+1) = Ac x_t + L y_t, u_t = -K Ac x_t - K L y_t,
+    Ac = (I - L C)(A - B K). Its column i is one SISO transfer function from e_i = -y_i, of order
+    n = number of states, so each part is exactly a z-policy of degree n + 1 (all parts share the
+    denominator). The controller's own poles are those of Ac; where one is outside the unit circle,
+    each part is an unstable filter, and the parts (k copies of the filter's state) are not a
+    stable realisation: refused.
+
+    Parameters
+    ----------
+    plant_ss : control.StateSpace
+        Discrete, one input, k outputs (the controller inputs' quantities).
+    q : sequence of float
+        Diagonal state weights (one per state, >= 0).
+    r : float
+        Control weight, > 0.
+    w : sequence of float
+        Diagonal process-noise variances (one per state, >= 0).
+    v : sequence of float
+        Diagonal measurement-noise variances (one per output, > 0).
+
+    Returns
+    -------
+    controller : SumController
+        Degrees (n + 1,) * k, noise-free.
+    theta : ndarray
+    """
+    import control
+    from scipy import signal
+
+    from .policy import ba_to_theta
+
+    A, B, C = (np.asarray(m, dtype=float) for m in (plant_ss.A, plant_ss.B, plant_ss.C))
+    n, k = A.shape[0], C.shape[0]
+    for name, vals, size, low in (("q", q, n, 0.0), ("w", w, n, 0.0), ("v", v, k, None)):
+        vals = np.asarray(vals, dtype=float)
+        ok = vals.shape == (size,) and np.all(np.isfinite(vals)) and (vals.min() > 0 if low is None else vals.min() >= 0)
+        if not ok:
+            raise ValueError(f"{name} must be {size} finite variances/weights ({'> 0' if low is None else '>= 0'}), "
+                             f"got {np.asarray(vals).tolist()}")
+    if not (np.isfinite(r) and r > 0):
+        raise ValueError(f"r must be finite and > 0, got {r!r}")
+    K, _, _ = control.dlqr(A, B, np.diag(np.asarray(q, float)), np.array([[float(r)]]))
+    # current-estimate gain L = P C' (C P C' + V)^-1 with P the predicted covariance (the dual Riccati equation)
+    _, P, _ = control.dlqr(A.T, C.T, np.diag(np.asarray(w, float)), np.diag(np.asarray(v, float)))
+    L = P @ C.T @ np.linalg.inv(C @ P @ C.T + np.diag(np.asarray(v, float)))
+    K = np.asarray(K, dtype=float)
+    Ac = (np.eye(n) - L @ C) @ (A - B @ K)
+    radius = float(np.max(np.abs(np.linalg.eigvals(Ac))))
+    if not radius < 1.0:
+        raise ValueError(f"the LQG controller's own spectral radius is {radius:.4g} >= 1: its per-input parts would "
+                         "be unstable filters; change q, r, w or v")
+    Cc, Dc = -K @ Ac, -K @ L
+    thetas = []
+    for i in range(k):
+        num, den = signal.ss2tf(Ac, L[:, [i]], Cc, Dc[:, [i]])
+        b, a = -np.asarray(num, float).ravel() / den[0], np.asarray(den, float) / den[0]  # e_i = -y_i
+        thetas.append(ba_to_theta(b, a))
+    return SumController((n + 1,) * k, 0.0), np.concatenate(thetas)
 
 
 @dataclass(frozen=True)
