@@ -643,6 +643,7 @@ stages:
       - reports/metrics/robot.json
       - reports/metrics/analysis.json
       - reports/metrics/references.json
+      - reports/metrics/gym.json
       - reports/media/cartpole_reg.gif
       - reports/media/cartpole_unreg.gif
       - reports/media/robot.gif
@@ -661,6 +662,7 @@ stages:
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
+      - pipeline/experiments/configured.py
       - pipeline/experiments/robot.py
       - pipeline/io.py
       - pipeline/metrics.py
@@ -673,20 +675,24 @@ stages:
       - pipeline/sweeps/tables.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/gym.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -696,8 +702,224 @@ stages:
       - profile
       - cartpole
       - robot
+      - inverted_pendulum
+      - inverted_double_pendulum
     outs:
       - reports/REPORT.md:
+          cache: false
+
+  # The configured experiments (conf/experiment/<name>.yaml, no module of their own; the list
+  # `configured` of params.yaml): each stage group runs over it. Their MJCF files come from installed
+  # packages (gymnasium's assets, pinned by uv.lock) and are not DVC deps.
+  demonstrate_model:
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
+      deps:
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/demonstrate.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.demo
+        - ${item}.train.start
+      outs:
+        - data/${item}/demo.npz
+        - data/${item}/demo.json
+
+  imitate_model:
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      deps:
+        - data/${item}/demo.npz
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/imitate.py
+        - pipeline/io.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.policy
+        - ${item}.imitate
+        - ${item}.demo.start
+        - ${item}.train.start
+      outs:
+        - data/${item}/initial.json
+
+  train_model:   # the experiment's first learner (variant=null)
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.train ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}/train
+      deps:
+        - data/${item}/initial.json
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - pipeline/train.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/policy_file.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - workers
+        - ${item}.plant
+        - ${item}.policy
+        - ${item}.learners
+        - ${item}.train
+        - ${item}.demo.start
+      outs:
+        - data/${item}/train
+
+  score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.score ${app} exp=${item} in_dir=data/${item} out_dir=data/gym/${item}
+      deps:
+        - data/${item}/demo.json
+        - data/${item}/initial.json
+        - data/${item}/train
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/numerics.py
+        - pipeline/score.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/policy_file.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.policy
+        - ${item}.learners
+        - ${item}.gym
+        - ${item}.imitate.horizon
+        - ${item}.demo.start
+        - ${item}.train.start
+      outs:
+        - data/gym/${item}
+
+  gym_metrics:   # every configured experiment's Gymnasium score in one metrics file, its deployed policy beside it
+    cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data/gym out_dir=reports
+    deps:
+      - data/gym
+      - pipeline/__init__.py
+      - pipeline/app.py
+      - pipeline/config.py
+      - pipeline/experiments/__init__.py
+      - pipeline/gym_metrics.py
+      - pipeline/io.py
+      - pipeline/numerics.py
+      - zpolicy/__init__.py
+      - zpolicy/_files.py
+      - zpolicy/controllers.py
+      - zpolicy/estimators.py
+      - zpolicy/exploration.py
+      - zpolicy/imitation.py
+      - zpolicy/lifeline.py
+      - zpolicy/policy.py
+      - zpolicy/streams.py
+    params:
+      - configured
+    metrics:
+      - reports/metrics/gym.json:
+          cache: false
+    outs:
+      - reports/policies:
           cache: false
 
 plots:

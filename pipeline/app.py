@@ -28,7 +28,8 @@ SECTIONS = ("plant", "policy", "learner", "learners", "train", "demo", "imitate"
             "evaluate")
 _SHORT = re.compile(r"^([+~]{0,2})(" + "|".join(SECTIONS) + r")([.=])")
 log = logging.getLogger("zpolicy")
-_WHOLE_PIPELINE = ("report",)  # stages that are not run per experiment
+_WHOLE_PIPELINE = ("report", "gym_metrics")  # stages that are not run per experiment
+_NO_EXPERIMENT = ("gym_metrics",)  # ... and of those, the ones that type no experiment's section
 
 
 def default_variant(exp: str, argv: list) -> str | None:
@@ -169,7 +170,7 @@ class Run:
     @cached_property
     def experiment(self):
         name = self.config.exp
-        return experiments.get(name)(self.sections[name], self.config.seed)
+        return experiments.experiment_class(name)(self.sections[name], self.config.seed)
 
     @property
     def progress(self) -> bool:
@@ -192,7 +193,7 @@ class Run:
         return self.inputs
 
 
-def load(cfg, only_run_experiment: bool = False) -> tuple[RunConfig, dict]:
+def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False) -> tuple[RunConfig, dict]:
     """The whole composed config, typed: the run keys and every experiment's section.
 
     With ``only_run_experiment``, only the section of ``exp`` is typed (and only its module
@@ -203,20 +204,25 @@ def load(cfg, only_run_experiment: bool = False) -> tuple[RunConfig, dict]:
     root = plain(cfg)
     if not isinstance(root, dict):
         raise ConfigError(f"the config must be a mapping, got {type(root).__name__}")
-    names = experiments.names()
-    unknown = sorted(set(root) - set(RunConfig.__dataclass_fields__) - set(names))
+    fields = set(RunConfig.__dataclass_fields__)
+    # the experiments are the sections of the composed config (a mapping with a plant), not a list read from conf/
+    names = [k for k, v in root.items() if k not in fields and isinstance(v, dict) and "plant" in v]
+    unknown = sorted(set(root) - fields - set(names))
     if unknown:
         raise ConfigError(f"{unknown[0]} is not a config key (top-level keys: "
-                          f"{', '.join(list(RunConfig.__dataclass_fields__) + names)})")
+                          f"{', '.join(list(RunConfig.__dataclass_fields__) + names)}; an experiment's section "
+                          "has a plant)")
     run = typed(RunConfig, {k: v for k, v in root.items() if k not in names}, "")
-    missing = [n for n in names if n not in root]
-    if missing:
-        raise ConfigError(f"{missing[0]} is missing: the config has no section for experiment {missing[0]!r}")
     if run.exp not in names:
         raise ConfigError(f"exp must be one of {', '.join(names)}, got {run.exp!r}")
-    sections = {n: experiments.get(n).parse(root[n], n) for n in names
-                if not only_run_experiment or n == run.exp}
-    if run.variant is not None and run.variant not in sections[run.exp].learners:
+    sections = {} if no_experiment else {n: experiments.experiment_class(n).parse(root[n], n) for n in names
+                                         if not only_run_experiment or n == run.exp}
+    configured = [n for n in names if experiments.is_configured(n)]
+    if list(run.configured) != configured:
+        raise ConfigError(f"configured must list the experiments without a module of their own, in order: "
+                          f"{configured} (conf/config.yaml; dvc.yaml's stages of configured experiments run over it), "
+                          f"got {list(run.configured)}")
+    if run.variant is not None and run.exp in sections and run.variant not in sections[run.exp].learners:
         raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
                           f"{', '.join(sections[run.exp].learners)}")
     return run, sections
@@ -333,9 +339,8 @@ def _interrupted(name: str, run: Run | None):
 
 
 def _prepare(name: str, outputs, cfg) -> Run | None:
-    run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE)
-    exp_cls = experiments.get(run_cfg.exp)
-    declared = outputs(exp_cls) if callable(outputs) else outputs
+    run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE, no_experiment=name in _NO_EXPERIMENT)
+    declared = outputs(experiments.experiment_class(run_cfg.exp)) if callable(outputs) else outputs
     out = _output_folder(run_cfg, declared)
     out.check_writable()  # before any work: a stage that cannot write would lose it all at the end
     job = _sweep_job(run_cfg)

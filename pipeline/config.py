@@ -65,7 +65,9 @@ def typed(cls, node, path: str):
                           "\"Configuration reference\")")
     nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])]
     flat = [n for n in names if n not in nested]
-    values = {n: _typed_nested(hints[n], node[n], f"{path}.{n}") for n in nested}
+    # a mapping of dataclasses may be empty where the schema's own default is (default_factory=dict)
+    empty_ok = {f.name for f in dataclasses.fields(cls) if f.default_factory is dict}
+    values = {n: _typed_nested(hints[n], node[n], f"{path}.{n}", n in empty_ok) for n in nested}
     schema_cls = dataclasses.make_dataclass(f"{cls.__name__}Schema", [(n, _omega_type(hints[n])) for n in flat])
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema_cls), {n: node[n] for n in flat})
@@ -93,11 +95,11 @@ def _dict_of_dataclass(hint) -> bool:
     return typing.get_origin(hint) is dict and len(args) == 2 and dataclasses.is_dataclass(args[1])
 
 
-def _typed_nested(hint, node, path: str):
+def _typed_nested(hint, node, path: str, may_be_empty: bool = False):
     if not _dict_of_dataclass(hint):
         return typed(hint, node, path)
     node = plain(node)
-    if not isinstance(node, dict) or not node:
+    if not isinstance(node, dict) or not (node or may_be_empty):
         raise ConfigError(f"{path} must be a non-empty mapping of name -> {typing.get_args(hint)[1].__name__}, "
                           f"got {node!r}")
     return {str(name): typed(typing.get_args(hint)[1], sub, f"{path}.{name}") for name, sub in node.items()}
@@ -187,6 +189,7 @@ class RunConfig:
     timings: Optional[str]
     resume: bool
     policy_file: Optional[str]
+    configured: List[str]  # the experiments without code of their own, for dvc.yaml's foreach (checked by load)
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -269,6 +269,41 @@ def robot_rules_text(params: dict, rb: dict) -> str:
     return text
 
 
+# Published deep-RL results on the same tasks, quoted (never computed here): Tianshou's MuJoCo benchmark,
+# examples/mujoco/README.md of github.com/thu-ml/tianshou, returns within 1M environment steps on the -v2 tasks.
+PUBLISHED = {
+    "InvertedPendulum": {"SAC": "1000", "TD3": "1000", "PPO": "1000", "NPG": "1000"},
+    "InvertedDoublePendulum": {"SAC": "9359.5 +- 0.4", "TD3": "9349.2 +- 14.3", "PPO": "9231.3 +- 270.4",
+                               "NPG": "9243.2"},
+}
+PUBLISHED_BUDGET = 1_000_000
+
+
+def gym_section(gym: dict) -> list:
+    """The configured experiments scored by Gymnasium itself beside the published deep-RL results."""
+    if not gym:
+        return ["No configured experiment names a Gymnasium environment.", ""]
+    out = ["Each configured experiment's demonstrator, imitation and deployed learned policy (the run with the best "
+           "final evaluation return) scored by Gymnasium's own environment, reward and termination "
+           "(`zpolicy.gym`, episodes from `reset(seed=0..)`); environment steps: everything the pipeline "
+           "simulated to make the policy (the demonstration, the imitation's check, every exploring trial and "
+           "line-search rollout of every run; evaluations not counted). The deployed policy files are "
+           "`reports/policies/<experiment>.json`.", "",
+           "| environment | experiment | demonstrator mean | imitation mean | learned mean (std, min) | "
+           "episodes to the time limit | environment steps |", "|---|---|---|---|---|---|---|"]
+    for env_id, r in gym.items():
+        out.append(f"| {env_id} | {r['experiment']} | {_fmt(r['demonstrator_mean'])} | {_fmt(r['imitation_mean'])} | "
+                   f"{_fmt(r['mean'])} ({_fmt(r['std'])}, {_fmt(r['min'])}) | {r['full_length']}/{r['episodes']} | "
+                   f"{r['env_steps']:,} |")
+    out += ["", f"Published deep-RL results (Tianshou's MuJoCo benchmark, `examples/mujoco/README.md` of "
+            f"thu-ml/tianshou: returns within {PUBLISHED_BUDGET:,} environment steps on the -v2 tasks):", "",
+            "| task | SAC | TD3 | PPO | NPG |", "|---|---|---|---|---|"]
+    for task, row in PUBLISHED.items():
+        if any(env_id.startswith(task + "-") for env_id in gym):
+            out.append(f"| {task} | {row['SAC']} | {row['TD3']} | {row['PPO']} | {row['NPG']} |")
+    return out + [""]
+
+
 def build(inputs: Folder, params: dict) -> str:
     cp = inputs.metrics("cartpole")
     rb = inputs.metrics("robot")
@@ -386,6 +421,7 @@ def build(inputs: Folder, params: dict) -> str:
             "over time; each ends at its capture.", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
     out += ["## Control analysis", ""] + analysis_section(inputs.metrics("analysis"))
+    out += ["## Gymnasium", ""] + gym_section(inputs.metrics("gym"))
     out += ["## Studies", ""] + studies_section(inputs.root / "studies")
     out += ["## Beyond the paper's settings", ""] + best_section(inputs.root / "studies")
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "

@@ -34,7 +34,8 @@ BIN = Path(PY).parent
 PROBE = Path(__file__).resolve().parent / "probe"
 CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
-PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume"}
+# (configured: every stage checks it against the experiments it is handed; dvc.yaml's foreach reads it)
+PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured"}
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
 # dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
 NOT_INPUTS = {"params.yaml", "dvc.lock"}
@@ -161,13 +162,14 @@ def test_params_are_exactly_the_keys_each_stage_reads(probed):
     missing, unread = {}, {}
     read_by_group: dict = {}
     for name, stage in stages.items():
-        read = {k for k in records[name]["params"] if k.split(".", 1)[0] not in PLUMBING}
+        everything = set(records[name]["params"])
+        read = {k for k in everything if k.split(".", 1)[0] not in PLUMBING}  # plumbing need not be declared
         declared = _params(stage)
         covered = lambda key: any(key == p or key.startswith(p + ".") for p in declared)  # noqa: E731
         if [k for k in read if not covered(k)]:
             missing[name] = sorted(k for k in read if not covered(k))
-        for p in declared:
-            hit = any(k == p or k.startswith(p + ".") for k in read)
+        for p in declared:  # ... but where it is (gym_metrics: configured), it must be read
+            hit = any(k == p or k.startswith(p + ".") for k in everything)
             read_by_group.setdefault((_group(name), p.split(".", 1)[-1] if "@" in name else p), []).append(hit)
     # a foreach entry (``${item.experiment}.train.start``) counts as read when one of its items reads it
     unread = sorted(f"{group}: {p}" for (group, p), hits in read_by_group.items() if not any(hits))

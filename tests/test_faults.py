@@ -120,7 +120,7 @@ def _history_arrays(**change) -> dict:
     S, U, d = 2, 3, 5
     h = {n: np.zeros((S, U + 1, d)) if n == "theta" else np.zeros((S,), int) if n == "seed_index"
          else np.zeros((S, U + 1)) if n in ("trial_reward", "eval_reward", "trial_failures", "eval_failed",
-                                             "diverged", "spectral_radius")
+                                             "diverged", "spectral_radius", "trial_steps", "eval_steps")
          else np.full((S, U), "listing") if n == "method" else np.zeros((S, U))
          for n in History.__dataclass_fields__}
     h.update(change)
@@ -416,7 +416,7 @@ def test_compose_names_the_group_as_typed_with_its_options():
     from pipeline.compose import compose
     from pipeline.config import ConfigError
 
-    with pytest.raises(ConfigError, match=r"^experiment@cartpole: no option 'nope'; options: cartpole, robot$"):
+    with pytest.raises(ConfigError, match=r"^experiment@cartpole: no option 'nope'; options: cartpole, inverted_double_pendulum, inverted_pendulum, robot$"):
         compose(["experiment@cartpole=nope"])
     with pytest.raises(ConfigError, match=r"^sweep: a config group with no default here; add one with \+sweep="):
         compose(["sweep=sigma"])

@@ -195,13 +195,20 @@ def history(cartpole_imitation):
 def test_history_shapes_and_field_order(history):
     names = ["theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
              "spectral_radius", "lam", "grad_norm", "cond", "rank", "excluded", "step_norm", "guard",
-             "step_scale", "method", "seed_index"]
+             "step_scale", "method", "trial_steps", "eval_steps", "search_steps", "seed_index"]
     arrays = history.arrays()
     assert list(arrays) == names
     assert history.n_runs == 3 and history.n_updates == 2
     assert arrays["theta"].shape == (3, 3, 38) and arrays["eval_failed"].dtype == bool
     assert arrays["guard"].shape == (3, 2) and arrays["guard"].dtype.kind == "i"
     np.testing.assert_array_equal(history.seed_index, [0, 1, 2])
+    # environment steps: every episode's steps up to its end (a failed one stops early)
+    cfg = small_cfg(updates=2)
+    full = cfg.trials_per_update * cfg.horizon
+    assert (history.trial_steps <= full).all() and (history.trial_steps[history.trial_failures == 0] == full).all()
+    assert (history.trial_steps[history.trial_failures > 0] < full).all()
+    assert (history.eval_steps[~history.eval_failed] == cfg.horizon).all()
+    assert (history.search_steps == 0).all()  # no line search
     with pytest.raises(AttributeError):
         history.theta = None  # frozen
 
@@ -298,3 +305,30 @@ def test_streams_reject_bad_arguments(args, name):
         streams.sequence(*args)
     with pytest.raises(ValueError, match=name):
         streams.generator(*args)
+
+
+def test_trial_starts_drawn_per_trial_from_the_runs_stream(cartpole_imitation):
+    plant, theta0 = cartpole_imitation
+    ctrl, cfg = SumController((10, 10), 2.0), small_cfg(updates=2)
+    start = np.array([0.5, 0.05])
+    plain = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1])
+    # a sampler that always returns the start point: the same history bit for bit (its stream is apart)
+    same = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1],
+                 trial_starts=lambda rng, n: np.tile(start, (n, 1)) + 0.0 * rng.standard_normal((n, 1)))
+    for key, value in plain.arrays().items():
+        np.testing.assert_array_equal(getattr(same, key), value)
+    drawn = []
+
+    def box(rng, n):
+        rows = np.column_stack([rng.uniform(-0.5, 0.5, n), rng.uniform(-0.05, 0.05, n)])
+        drawn.append(rows)
+        return rows
+
+    moved = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1], trial_starts=box)
+    assert len(drawn) == 2 * 3 and all(d.shape == (cfg.trials_per_update, 2) for d in drawn)  # 2 runs x 3 rounds
+    assert not np.array_equal(moved.trial_reward, plain.trial_reward)
+    np.testing.assert_array_equal(moved.eval_reward[:, 0], plain.eval_reward[:, 0])  # the evaluation stays at start
+    again = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1], trial_starts=box)
+    np.testing.assert_array_equal(again.theta, moved.theta)
+    with pytest.raises(ValueError, match="trial_starts returned shape"):
+        train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0], trial_starts=lambda rng, n: np.zeros((n, 3)))

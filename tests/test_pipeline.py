@@ -7,6 +7,8 @@ beyond a trivial size; none writes into the repository (``git status`` is compar
 
 from __future__ import annotations
 
+import importlib.util
+
 import ast
 import importlib
 import io
@@ -37,7 +39,7 @@ from pipeline.io import Folder, npz_bytes
 PY = sys.executable
 BIN = Path(PY).parent
 STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report",
-                 "analyse", "media",
+                 "analyse", "media", "score", "gym_metrics",
                  "render_analysis")
 
 
@@ -260,6 +262,8 @@ def dvc_stages() -> dict:
             stages[name] = _interpolate(stage, variables)
             continue
         items = stage["foreach"]
+        if isinstance(items, str):  # foreach: ${key}, a list of params.yaml (DVC loads it as vars)
+            items = yaml.safe_load((ROOT / "params.yaml").read_text())[items.strip("${}")]
         pairs = items.items() if isinstance(items, dict) else ((None, item) for item in items)
         for key, item in pairs:
             context = dict(variables, item=item, **({} if key is None else {"key": key}))
@@ -618,13 +622,29 @@ def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
 
 
 def test_registry_lists_the_experiments_of_conf():
-    assert experiments.names() == ["cartpole", "robot"]
-    assert experiments.names() == sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
+    assert experiments.names() == ["cartpole", "robot", "inverted_pendulum", "inverted_double_pendulum"]
+    assert sorted(experiments.names()) == sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
 
 
 def test_unknown_experiment_is_a_config_error():
-    with pytest.raises(ConfigError, match=r"exp must be one of cartpole, robot, got 'nope'"):
+    with pytest.raises(ConfigError, match=r"exp must be one of cartpole, robot, inverted_pendulum, "
+                                          r"inverted_double_pendulum, got 'nope'.*experiment@nope"):
         experiments.get("nope")
+    for reserved in ("base", "configured"):
+        with pytest.raises(ConfigError, match="cannot name an experiment"):
+            experiments.experiment_class(reserved)
+
+
+@pytest.mark.parametrize("name", ["inverted_pendulum", "inverted_double_pendulum"])
+def test_a_configured_experiment_needs_no_module(name):
+    from pipeline.experiments.configured import ConfiguredExperiment
+
+    cls = experiments.get(name)
+    assert issubclass(cls, ConfiguredExperiment) and cls.name == name
+    assert importlib.util.find_spec(f"pipeline.experiments.{name}") is None
+    section = yaml.safe_load((ROOT / "params.yaml").read_text())[name]
+    exp = cls(cls.parse(section, name), 0)
+    assert exp.plant.n_inputs == exp.controller.n_inputs == len(section["plant"]["inputs"])
 
 
 @pytest.mark.parametrize("name", ["cartpole", "robot"])

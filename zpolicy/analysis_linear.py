@@ -8,6 +8,8 @@ e_t = -y_t and its output u_t, direct feedthrough included, is held for the peri
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import control
 import mujoco
 import numpy as np
@@ -15,9 +17,11 @@ from numpy.typing import ArrayLike
 
 from .controllers import SumController
 from .linearise import output_jacobian, step_jacobians
-from .plants.cartpole import CartPole
 from .plants.model import ModelPlant, parse_quantity
 from .policy import theta_to_ba
+
+if TYPE_CHECKING:  # the cart-pole is only named in annotations: a configured plant's stages need not import it
+    from .plants.cartpole import CartPole
 
 __all__ = [
     "linearise_plant", "linearise_model_plant", "policy_ss", "closed_loop", "closed_loop_matrix", "closed_loop_spectral_radius",

@@ -6,6 +6,7 @@ Ball interception: a simulated human teleoperator (section V-B, Fig. 4).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -14,12 +15,14 @@ import numpy as np
 from .controllers import SumController
 
 if TYPE_CHECKING:
+    import control
+
     from .plants.ball_interception import BallInterception
 
 __all__ = ["pd_controllers", "pd_sample_controllers", "lqr_pd_gains", "lqg_controllers", "Demonstration", "teleoperator_demo"]
 
 
-def pd_controllers(dt: float, gains) -> tuple[SumController, np.ndarray]:
+def pd_controllers(dt: float, gains: Sequence[Sequence[float]]) -> tuple[SumController, np.ndarray]:
     """Discrete PD laws on finite differences, one per controller input, as degree-2 FIR z-policies.
 
     Input i reads e_i = w_i - y_i; its law is u_i = kp_i * y_i + kd_i * (y_i(t) - y_i(t-1)) / dt in
@@ -52,7 +55,7 @@ def pd_controllers(dt: float, gains) -> tuple[SumController, np.ndarray]:
     return SumController((2,) * len(gains), 0.0), theta
 
 
-def lqr_pd_gains(plant_ss, q, r: float) -> list[tuple[float, float]]:
+def lqr_pd_gains(plant_ss: control.StateSpace, q: Sequence[float], r: float) -> list[tuple[float, float]]:
     """A discrete LQR on a linearised plant, split into the per-input PD parts :func:`pd_controllers` runs.
 
     The full-state law u = -K s on the tangent state s = (dq, qvel) is the sum over the inputs of
@@ -119,7 +122,8 @@ def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float,
     return pd_controllers(dt, [(kx, kx_dot), (kangle, kangle_dot)])
 
 
-def lqg_controllers(plant_ss, q, r: float, w, v) -> tuple[SumController, np.ndarray]:
+def lqg_controllers(plant_ss: control.StateSpace, q: Sequence[float], r: float, w: Sequence[float],
+                    v: Sequence[float]) -> tuple[SumController, np.ndarray]:
     """An LQG controller on a linearised plant, split into one z-policy per measured output.
 
     A discrete LQR (state weights ``q``, control weight ``r``) on a current-estimate Kalman filter

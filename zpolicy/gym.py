@@ -13,7 +13,7 @@ An observation entry is written ``"obs:<i>"``; an angle ``"atan2:<i_sin>:<i_cos>
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,7 +39,7 @@ def parse_observation(spec: str) -> tuple[str, tuple[int, ...]]:
     return parts[0], tuple(int(p) for p in parts[1:])
 
 
-def observation_inputs(specs: Sequence[str], size: int):
+def observation_inputs(specs: Sequence[str], size: int) -> Callable[[np.ndarray], np.ndarray]:
     """A function obs (size,) -> y (k,) reading the entries ``specs`` name.
 
     Raises
@@ -81,7 +81,7 @@ class GymScore:
 
 def score(env_id: str, controller: SumController, theta: ArrayLike, inputs: Sequence[str],
           references: ArrayLike | None = None, episodes: int = 100, first_seed: int = 0,
-          progress=None) -> GymScore:
+          progress: Callable[[int], object] | None = None) -> GymScore:
     """Run ``controller`` with ``theta`` for ``episodes`` episodes of ``gymnasium.make(env_id)``.
 
     Parameters

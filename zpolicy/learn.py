@@ -15,7 +15,7 @@ import multiprocessing as mp
 import os
 import signal
 import threading
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -34,8 +34,11 @@ __all__ = ["LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams",
            "train_parallel"]
 
 # History fields recorded per round (U+1 of them); the others are per update (U).
+# trial_starts(rng, n) -> (n, start_dim) start rows (a configured plant's start_states, say)
+StartSampler = Callable[[np.random.Generator, int], np.ndarray]
+
 _ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
-                 "spectral_radius")
+                 "spectral_radius", "trial_steps", "eval_steps")
 
 # History.method of an update that was skipped (no step taken), by reason
 SKIPPED_DIVERGED = "diverged"  # fewer than two exploring trials stayed finite
@@ -119,6 +122,11 @@ class History:
         :class:`GuardEvent` values (0 none, 1 shrunk, 2 rejected).
     step_scale : ndarray, shape (S, U)
         Line-search scale kept (1 without line search).
+    trial_steps, eval_steps : ndarray of int, shape (S, U+1)
+        Control steps simulated by the round's exploring trials (summed) and by its evaluation
+        episode, up to each episode's end: the environment steps a real plant would take.
+    search_steps : ndarray of int, shape (S, U)
+        Control steps of the update's line-search rollouts (0 without line search).
     method : ndarray of str, shape (S, U)
         The estimator's method (see :class:`Estimate`), or why the update was skipped:
         ``"diverged"`` (fewer than two finite exploring trials) or ``"overflow"`` (the
@@ -143,6 +151,9 @@ class History:
     guard: np.ndarray
     step_scale: np.ndarray
     method: np.ndarray
+    trial_steps: np.ndarray
+    eval_steps: np.ndarray
+    search_steps: np.ndarray
     seed_index: np.ndarray
 
     @property
@@ -202,15 +213,17 @@ class History:
 
 
 def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generator]:
-    """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``.
+    """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``, ``"starts"``.
 
-    The three children of ``streams.sequence(root_seed, "learning", seed_index)``.
+    The four children of ``streams.sequence(root_seed, "learning", seed_index)`` (spawned in that
+    order, so the first three are those of the runs before ``"starts"`` existed).
     """
-    explore, sensor, search = _streams.sequence(root_seed, "learning", seed_index).spawn(3)
+    explore, sensor, search, starts = _streams.sequence(root_seed, "learning", seed_index).spawn(4)
     return {
         "explore": np.random.default_rng(explore),
         "sensor": np.random.default_rng(sensor),
         "search": np.random.default_rng(search),
+        "starts": np.random.default_rng(starts),
     }
 
 
@@ -328,7 +341,7 @@ def _tile(a, reps):
 
 def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike, cfg: LearnerConfig,
           root_seed: int, seed_indices: Iterable[int], nthread: int = 1, progress: bool = False,
-          position: int = 0) -> History:
+          position: int = 0, trial_starts: StartSampler | None = None) -> History:
     """Run independent learning experiments in lockstep.
 
     Parameters
@@ -349,6 +362,11 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         Show a progress bar.
     position : int
         Line of the progress bar (one per worker process).
+    trial_starts : callable, optional
+        ``trial_starts(rng, n) -> (n, len(start))`` start rows (e.g. a configured plant's
+        ``start_states``): each round's exploring trials and line-search rollouts start from rows
+        drawn from the run's ``"starts"`` stream; the evaluation episode stays at ``start``. None:
+        every episode starts at ``start`` (the paper).
 
     Returns
     -------
@@ -392,6 +410,9 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         "guard": np.zeros((S, U), int),
         "step_scale": np.ones((S, U)),
         "method": np.full((S, U), "", dtype="<U12"),
+        "trial_steps": np.zeros((S, U + 1), int),
+        "eval_steps": np.zeros((S, U + 1), int),
+        "search_steps": np.zeros((S, U), int),
     }
     thetas = _tile(theta0, S)
     rounds = range(U + 1)
@@ -413,9 +434,13 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             sensor_parts.append(plant.sample_sensor_noise(st["sensor"], per_seed, H))
         if sensor_parts[0] is not None:
             sensor = np.concatenate(sensor_parts, axis=0)
+        if trial_starts is not None:
+            for i, st in enumerate(streams):
+                starts[i * per_seed : i * per_seed + T] = _drawn(trial_starts, st["starts"], T, start)
         theta_rows = np.repeat(thetas, per_seed, axis=0)
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
+        steps = ep.alive.sum(axis=1)
         radii = controller.spectral_radius(thetas)
         psi = None
         if k < U and _summed(cfg):
@@ -436,6 +461,8 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             hist["eval_failed"][i, k] = bool(ep.failed[ev])
             hist["diverged"][i, k] = int(ep.diverged[i * per_seed : (i + 1) * per_seed].sum())
             hist["spectral_radius"][i, k] = radii[i]
+            hist["trial_steps"][i, k] = int(steps[trials].sum())
+            hist["eval_steps"][i, k] = int(steps[ev])
             if k == U:
                 continue
             est, excluded = _robust_estimate(cfg, controller, thetas[i], ep, trials, None if psi is None else psi[i])
@@ -456,7 +483,8 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             break
         scales = np.ones(S)
         if cfg.step_rule == "line_search":
-            scales = _line_search(plant, controller, search_batch, thetas, grads, quads, start, cfg, streams)
+            scales, hist["search_steps"][:, k] = _line_search(plant, controller, search_batch, thetas, grads, quads,
+                                                              start, cfg, streams, trial_starts)
         for i in range(S):
             if grads[i] is None:
                 continue  # skipped: theta stays, step 0
@@ -471,8 +499,18 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
     return History(**hist)
 
 
-def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, streams):
-    """The paper's "three gradients" step-size rule: best mean return among scaled steps."""
+def _drawn(trial_starts, rng, n: int, start: np.ndarray) -> np.ndarray:
+    rows = np.asarray(trial_starts(rng, n), dtype=float)
+    if rows.shape != (n,) + start.shape:
+        raise ValueError(f"trial_starts returned shape {rows.shape}, expected {(n,) + start.shape} (rows like start)")
+    return rows
+
+
+def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, streams, trial_starts=None):
+    """The paper's "three gradients" step-size rule: best mean return among scaled steps.
+
+    Returns the scale kept per run, (S,), and the control steps its rollouts simulated per run, (S,).
+    """
     S, C, L, H = len(streams), len(cfg.line_search_scales), cfg.line_search_trials, cfg.horizon
     rows, noise, sensor_parts = [], np.zeros((S * C * L, H, controller.n_noise)), []
     for i, st in enumerate(streams):
@@ -488,14 +526,17 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
         noise[block] = controller.sigma * st["search"].standard_normal((C * L, H, controller.n_noise))
         sensor_parts.append(plant.sample_sensor_noise(st["search"], C * L, H))
     sensor = None if sensor_parts[0] is None else np.concatenate(sensor_parts, axis=0)
-    ep = rollout(batch, controller, np.concatenate(rows), _tile(start, S * C * L), H, noise, sensor)
+    starts = _tile(start, S * C * L)
+    if trial_starts is not None:
+        starts = np.concatenate([_drawn(trial_starts, st["starts"], C * L, start) for st in streams])
+    ep = rollout(batch, controller, np.concatenate(rows), starts, H, noise, sensor)
     means = ep.returns.reshape(S, C, L).mean(axis=2)
     best = np.argmax(np.where(np.isfinite(means), means, -np.inf), axis=1)  # argmax would pick a NaN
-    return np.asarray(cfg.line_search_scales)[best]
+    return np.asarray(cfg.line_search_scales)[best], ep.alive.sum(axis=1).reshape(S, C * L).sum(axis=1)
 
 
 def _worker(args):
-    return train(*args[:-3], nthread=args[-3], progress=args[-2], position=args[-1])
+    return train(*args[:-4], trial_starts=args[-4], nthread=args[-3], progress=args[-2], position=args[-1])
 
 
 def _start_worker(parent: int) -> None:
@@ -506,7 +547,7 @@ def _start_worker(parent: int) -> None:
 
 def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
                    cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
-                   progress: bool = False) -> History:
+                   progress: bool = False, trial_starts: StartSampler | None = None) -> History:
     """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
 
     The result equals a single-process :func:`train` of the same seeds, since every
@@ -520,10 +561,12 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
     seed_indices = [int(s) for s in seed_indices]
     workers = max(1, min(int(workers), len(seed_indices)))
     if workers == 1:
-        return train(plant, controller, theta0, start, cfg, root_seed, seed_indices, 1, progress)
+        return train(plant, controller, theta0, start, cfg, root_seed, seed_indices, 1, progress,
+                     trial_starts=trial_starts)
     chunks = [list(c) for c in np.array_split(seed_indices, workers) if len(c)]
     ctx = mp.get_context("spawn")
-    jobs = [(plant, controller, theta0, start, cfg, root_seed, c, 1, progress, p) for p, c in enumerate(chunks)]
+    jobs = [(plant, controller, theta0, start, cfg, root_seed, c, trial_starts, 1, progress, p)
+            for p, c in enumerate(chunks)]
     # the workers end with this process (a killed stage leaves no orphan that keeps training)
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
                                   initargs=(os.getpid(),))

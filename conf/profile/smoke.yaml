@@ -30,3 +30,17 @@ robot:
     runs: 2
   evaluate:
     trials: 3
+inverted_pendulum:
+  learners:
+    enac: {updates: 2, horizon: 100, trials_per_update: 8}
+  demo: {horizon: 300}
+  imitate: {horizon: 200}
+  train: {runs: 1}
+  gym: {episodes: 3}
+inverted_double_pendulum:
+  learners:
+    enac: {updates: 2, horizon: 100, trials_per_update: 8}
+  demo: {horizon: 300}
+  imitate: {horizon: 200}
+  train: {runs: 1}
+  gym: {episodes: 3}

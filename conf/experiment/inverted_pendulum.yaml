@@ -1,0 +1,51 @@
+# Gymnasium's InvertedPendulum-v5 (its unmodified MJCF, read from the installed gymnasium package),
+# configured only: no Python. Two z-policies on the cart position and the pole angle, imitating an
+# LQR on MuJoCo's own linearisation split into per-input PD parts; scored in Gymnasium itself.
+defaults:
+  - /learner@learners.enac: gym
+  - _self_
+
+plant:
+  model: gymnasium:envs/mujoco/assets/inverted_pendulum.xml
+  actuator: slide
+  inputs:                      # one z-policy each, e_i = reference - quantity
+    x: {quantity: "qpos:slider", reference: 0.0, noise: 0.0}
+    angle: {quantity: "qpos:hinge", reference: 0.0, noise: 0.0}
+  substeps: 2                  # Gymnasium's frame_skip: control period 2 x 0.02 s
+  ctrl_limits: null            # the actuator's ctrlrange, [-3, 3]
+  failure:                     # Gymnasium's termination: |angle| > 0.2 rad
+    angle: {quantity: "qpos:hinge", low: -0.2, high: 0.2}
+  target: {}
+  reward: {form: alive, alive: 1.0, penalties: {}}   # Gymnasium's reward: 1 per step that does not terminate
+  start:                       # Gymnasium's reset: qpos, qvel += U(-0.01, 0.01)
+    qpos: null
+    qvel: null
+    qpos_noise: uniform
+    qvel_noise: uniform
+    qpos_scale: 0.01
+    qvel_scale: 0.01
+policy:
+  degrees: [4, 4]
+  sigma: 0.3                   # exploration on u (the actuator's units; ctrlrange +-3)
+  mode: output
+demo:
+  kind: lqr                    # an LQR on the linearisation, split into PD parts per input
+  gains: []
+  q: [1.0, 10.0, 0.1, 0.1]     # (x, angle, x_dot, angle_dot)
+  r: 1.0
+  w: []
+  v: []
+  horizon: 1000
+  start: [0.0, 0.1, 0.0, 0.0]  # (x, angle, x_dot, angle_dot): a tilted pole, so that the demonstration excites
+imitate:
+  ridge: 0.0
+  horizon: 1000
+train:
+  runs: 2
+  start: [0.0, 0.1, 0.0, 0.0]   # the evaluation episode's start
+  trial_starts: distribution   # every trial from Gymnasium's reset distribution (plant.start), per run's stream
+gym:
+  env_id: InvertedPendulum-v5
+  inputs: ["obs:0", "obs:1"]   # obs = (qpos, qvel)
+  episodes: 100
+  first_seed: 0

@@ -1,0 +1,172 @@
+"""Any MuJoCo model as an experiment, from its config section alone (no Python per plant).
+
+Config section ``<name>`` (schema :class:`ConfiguredConfig`): the plant
+(:class:`zpolicy.plants.model.ModelParams`), the policy, the learners, the demonstrator
+(``demo.kind``: PD gains per input, an LQR split into per-input PD parts, or an LQG controller
+split exactly into one z-policy per input, both designed on the plant's own linearisation),
+the imitation, the training and, optionally, the Gymnasium environment that scores the result
+(``gym.env_id``; null: not scored). Stages: demonstrate, imitate, train, gym.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, List, Optional
+
+import numpy as np
+
+from pipeline.config import ImitateConfig, PolicyConfig, finite, need
+from pipeline.experiments.base import Experiment
+from zpolicy.analysis_linear import linearise_plant
+from zpolicy.demonstrators import lqg_controllers, lqr_pd_gains, pd_controllers
+from zpolicy.learn import LearnerConfig
+from zpolicy.plants.model import ModelParams, ModelPlant
+from zpolicy.rollout import evaluate
+
+DEMO_KINDS = ("pd", "lqr", "lqg")
+
+
+@dataclass
+class DemoConfig:
+    """The demonstrator (``kind``) and its one demonstration from the plant's start point."""
+
+    kind: str                  # "pd": gains; "lqr": q, r (split into PD parts); "lqg": q, r, w, v
+    gains: List[List[float]]   # pd: one [kp, kd] per input (u_i = kp y_i + kd dy_i/dt)
+    q: List[float]             # lqr/lqg: diagonal state weights (2 nv: dq then qvel)
+    r: float                   # lqr/lqg: control weight
+    w: List[float]             # lqg: process-noise variances (2 nv)
+    v: List[float]             # lqg: measurement-noise variances (one per input)
+    horizon: int               # steps of the demonstration
+    start: Optional[List[float]]  # its start state (qpos, or qpos then qvel); null: the start distribution's centre
+
+    def __post_init__(self):
+        need(self.kind in DEMO_KINDS, "kind", f"one of {', '.join(DEMO_KINDS)}", self.kind)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+        need(finite(self.r) and self.r > 0, "r", "finite and > 0", self.r)
+        for key in ("q", "w", "v"):
+            need(finite(*getattr(self, key)), key, "a list of finite numbers", getattr(self, key))
+        need(all(len(g) == 2 and finite(*g) for g in self.gains), "gains", "one finite [kp, kd] per input", self.gains)
+
+
+@dataclass
+class GymConfig:
+    """The Gymnasium environment that scores the deployed policy (stage ``gym``; extra ``gym``)."""
+
+    env_id: Optional[str]      # e.g. InvertedPendulum-v5; null: not scored
+    inputs: List[str]          # per z-policy: "obs:<i>" or "atan2:<i_sin>:<i_cos>" (zpolicy.gym)
+    episodes: int              # scored episodes, reset seeds first_seed .. first_seed + episodes - 1
+    first_seed: int
+
+    def __post_init__(self):
+        need(self.episodes >= 1, "episodes", ">= 1", self.episodes)
+        if self.env_id is not None:
+            from zpolicy.gym import parse_observation
+
+            for spec in self.inputs:
+                try:
+                    parse_observation(spec)
+                except ValueError as err:
+                    raise ValueError(f"inputs: {err}") from None
+
+
+TRIAL_STARTS = ("point", "distribution")
+
+
+@dataclass
+class ConfiguredTrain:
+    """Independent learning runs (seeds 0..runs-1); where their trials start."""
+
+    runs: int
+    start: List[float]      # the evaluation episode's start (and every trial's, with trial_starts: point)
+    trial_starts: str       # "point": every trial at start (the paper); "distribution": drawn per trial from plant.start
+
+    def __post_init__(self):
+        need(self.runs >= 1, "runs", ">= 1", self.runs)
+        need(len(self.start) >= 1 and finite(*self.start), "start", "a non-empty list of finite numbers", self.start)
+        need(self.trial_starts in TRIAL_STARTS, "trial_starts", f"one of {', '.join(TRIAL_STARTS)}", self.trial_starts)
+
+
+@dataclass
+class ConfiguredConfig:
+    plant: ModelParams
+    policy: PolicyConfig
+    learners: Dict[str, LearnerConfig]
+    demo: DemoConfig
+    imitate: ImitateConfig
+    train: ConfiguredTrain
+    gym: GymConfig
+
+    def __post_init__(self):
+        k = len(self.plant.inputs)
+        need(len(self.policy.degrees) == k, "policy.degrees", f"{k} degrees (one z-policy per input of "
+             f"plant.inputs: {', '.join(self.plant.inputs)})", self.policy.degrees)
+        if self.demo.kind == "pd":
+            need(len(self.demo.gains) == k, "demo.gains", f"{k} [kp, kd] pairs (one per input)", self.demo.gains)
+        if self.gym.env_id is not None:
+            need(len(self.gym.inputs) == k, "gym.inputs", f"{k} observation inputs (one per z-policy)", self.gym.inputs)
+
+
+class ConfiguredExperiment(Experiment):
+    """An experiment on a :class:`~zpolicy.plants.model.ModelPlant`; ``name`` is its config section's."""
+
+    schema = ConfiguredConfig
+    figures = ()
+
+    @property
+    def input_names(self) -> tuple:
+        return tuple(f"e{i + 1} = {inp.reference} - {inp.quantity}" for i, inp in enumerate(self.cfg.plant.inputs.values()))
+
+    def make_plant(self) -> ModelPlant:
+        plant = ModelPlant(self.cfg.plant)
+        for key, start in (("demo.start", self.cfg.demo.start), ("train.start", self.cfg.train.start)):
+            if start is not None:
+                try:
+                    plant.check_starts(np.asarray(start, float)[None])
+                except ValueError as err:
+                    raise ValueError(f"{self.name}.{key}: {err}") from None
+        return plant
+
+    def train(self, variant, theta0, workers: int, progress: bool):
+        """:meth:`Experiment.train`, the trials drawn from the plant's start distribution with ``trial_starts:
+        distribution`` (each run's ``"starts"`` stream, :func:`zpolicy.learn.seed_streams`)."""
+        from zpolicy.learn import train_parallel
+
+        _, learner = self.learner(variant)
+        if self.cfg.train.trial_starts == "distribution" and len(self.start) != self.plant.model.nq + self.plant.model.nv:
+            raise ValueError(f"{self.name}.train.start must be a full state (qpos then qvel) to train from the start "
+                             "distribution")
+        sampler = self.plant.start_states if self.cfg.train.trial_starts == "distribution" else None
+        return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,
+                              range(self.cfg.train.runs), workers=workers, progress=progress, trial_starts=sampler)
+
+    def demonstrator(self):
+        """``(controller, theta)`` of the configured demonstrator."""
+        d, plant = self.cfg.demo, self.plant
+        if d.kind == "pd":
+            return pd_controllers(plant.control_period, [tuple(g) for g in d.gains])
+        ss = linearise_plant(plant)
+        where = f"{self.name}.demo"
+        try:
+            if d.kind == "lqr":
+                return pd_controllers(plant.control_period, lqr_pd_gains(ss, d.q, d.r))
+            return lqg_controllers(ss, d.q, d.r, d.w, d.v)
+        except ValueError as err:
+            raise ValueError(f"{where}: {err}") from None
+
+    @property
+    def demo_start(self) -> np.ndarray:
+        d = self.cfg.demo
+        return np.asarray(d.start, float) if d.start is not None else self.plant.params.start.centre(self.plant.model)
+
+    def demonstrate(self) -> tuple[dict, dict]:
+        """One demonstration by the configured demonstrator from ``demo.start``, every input's part recorded."""
+        plant = self.plant
+        ctrl, theta = self.demonstrator()
+        ep = evaluate(plant, ctrl, theta[None], self.demo_start[None], self.cfg.demo.horizon, record_state=True)
+        alive = ep.alive[0]
+        arrays = {"t": np.arange(alive.size) * plant.control_period, "e": ep.e[0], "u_parts": ep.applied[0],
+                  "u": ep.u[0], "reward": ep.rewards[0], "alive": alive, "state": ep.extra["states"][0]}
+        summary = {"experiment": self.name, "return": float(ep.returns[0]), "failed": bool(ep.failed[0]),
+                   "steps": int(alive.sum()), "demonstrator": self.cfg.demo.kind,
+                   "controllers": list(self.input_names), "degrees": list(ctrl.degrees), "theta": theta}
+        return arrays, summary
