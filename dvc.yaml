@@ -662,7 +662,6 @@ stages:
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/experiments/configured.py
       - pipeline/experiments/robot.py
       - pipeline/io.py
       - pipeline/metrics.py
@@ -675,24 +674,20 @@ stages:
       - pipeline/sweeps/tables.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
-      - zpolicy/analysis_linear.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
-      - zpolicy/gym.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
-      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
-      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -702,8 +697,6 @@ stages:
       - profile
       - cartpole
       - robot
-      - inverted_pendulum
-      - inverted_double_pendulum
     outs:
       - reports/REPORT.md:
           cache: false

@@ -30,6 +30,9 @@ _SHORT = re.compile(r"^([+~]{0,2})(" + "|".join(SECTIONS) + r")([.=])")
 log = logging.getLogger("zpolicy")
 _WHOLE_PIPELINE = ("report", "gym_metrics")  # stages that are not run per experiment
 _NO_EXPERIMENT = ("gym_metrics",)  # ... and of those, the ones that type no experiment's section
+# ... and those that type the experiments with code of their own only (the configured ones come in through
+# their stages' outputs, so that a new configured plant changes none of this stage's params)
+_OWN_CODE_ONLY = ("report",)
 
 
 def default_variant(exp: str, argv: list) -> str | None:
@@ -193,7 +196,8 @@ class Run:
         return self.inputs
 
 
-def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False) -> tuple[RunConfig, dict]:
+def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
+         own_code_only: bool = False) -> tuple[RunConfig, dict]:
     """The whole composed config, typed: the run keys and every experiment's section.
 
     With ``only_run_experiment``, only the section of ``exp`` is typed (and only its module
@@ -215,8 +219,9 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False) ->
     run = typed(RunConfig, {k: v for k, v in root.items() if k not in names}, "")
     if run.exp not in names:
         raise ConfigError(f"exp must be one of {', '.join(names)}, got {run.exp!r}")
-    sections = {} if no_experiment else {n: experiments.experiment_class(n).parse(root[n], n) for n in names
-                                         if not only_run_experiment or n == run.exp}
+    wanted = [n for n in names if (not only_run_experiment or n == run.exp)
+              and not (own_code_only and experiments.is_configured(n))]
+    sections = {} if no_experiment else {n: experiments.experiment_class(n).parse(root[n], n) for n in wanted}
     configured = [n for n in names if experiments.is_configured(n)]
     if list(run.configured) != configured:
         raise ConfigError(f"configured must list the experiments without a module of their own, in order: "
@@ -339,7 +344,8 @@ def _interrupted(name: str, run: Run | None):
 
 
 def _prepare(name: str, outputs, cfg) -> Run | None:
-    run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE, no_experiment=name in _NO_EXPERIMENT)
+    run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE, no_experiment=name in _NO_EXPERIMENT,
+                             own_code_only=name in _OWN_CODE_ONLY)
     declared = outputs(experiments.experiment_class(run_cfg.exp)) if callable(outputs) else outputs
     out = _output_folder(run_cfg, declared)
     out.check_writable()  # before any work: a stage that cannot write would lose it all at the end

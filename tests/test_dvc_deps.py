@@ -198,3 +198,30 @@ def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly
         finally:
             path.write_bytes(before)
     assert dvc_status(repo) == set()
+
+
+@pytest.mark.slow
+def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stages(probed):
+    """One YAML file and the two lines of conf/config.yaml: no Python, no dvc.yaml edit (issue 21)."""
+    repo, _, _ = probed
+    assert dvc_status(repo) == set()
+    text = (repo / "conf/experiment/inverted_pendulum.yaml").read_text()
+    (repo / "conf/experiment/pendulum_copy.yaml").write_text(text.replace("env_id: InvertedPendulum-v5", "env_id: null"))
+    config = repo / "conf/config.yaml"
+    lines = config.read_text().replace(
+        "  - experiment@inverted_double_pendulum: inverted_double_pendulum",
+        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n  - experiment@pendulum_copy: pendulum_copy")
+    config.write_text(lines.replace("configured: [inverted_pendulum, inverted_double_pendulum]",
+                                    "configured: [inverted_pendulum, inverted_double_pendulum, pendulum_copy]"))
+    smoke = (repo / "conf/profile/smoke.yaml").read_text()
+    block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
+    (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
+    _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
+    new = {f"{g}@pendulum_copy" for g in ("demonstrate_model", "imitate_model", "train_model", "score")}
+    assert dvc_status(repo) == new | {"gym_metrics"}
+    _run([str(BIN / "dvc"), "repro"], repo)
+    assert dvc_status(repo) == set()
+    score = json.loads((repo / "data/gym/pendulum_copy/score.json").read_text())
+    assert score == {"env_id": None, "experiment": "pendulum_copy", "scored": False}  # not scored, recorded
+    gym = json.loads((repo / "reports/metrics/gym.json").read_text())["gym"]
+    assert sorted(gym) == ["InvertedDoublePendulum-v5", "InvertedPendulum-v5"]
