@@ -837,6 +837,55 @@ stages:
       outs:
         - data/${item}/train
 
+
+  analyse_model:   # closed-loop poles and margins on MuJoCo's linearisation, and a region-of-attraction slice
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.analyse_model ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      deps:
+        - data/${item}/demo.json
+        - data/${item}/initial.json
+        - data/${item}/train
+        - pipeline/__init__.py
+        - pipeline/analyse_model.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${item}.plant
+        - ${item}.policy
+        - ${item}.analyse
+        - ${item}.demo.start
+        - ${item}.train.start
+      outs:
+        - data/${item}/analysis.json
+
   score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
     foreach: ${configured}
     do:

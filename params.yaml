@@ -333,6 +333,19 @@ inverted_pendulum:
     - obs:1
     episodes: 100
     first_seed: 0
+  analyse:
+    roa:
+      first:
+        coordinate: 0
+        low: -0.5
+        high: 0.5
+        count: 11
+      second:
+        coordinate: 1
+        low: -0.2
+        high: 0.2
+        count: 11
+      horizon: 500
 inverted_double_pendulum:
   learners:
     enac:
@@ -464,6 +477,19 @@ inverted_double_pendulum:
     - atan2:2:4
     episodes: 100
     first_seed: 0
+  analyse:
+    roa:
+      first:
+        coordinate: 0
+        low: -0.5
+        high: 0.5
+        count: 11
+      second:
+        coordinate: 1
+        low: -0.2
+        high: 0.2
+        count: 11
+      horizon: 500
 profile: full
 seed: 0
 workers: 2

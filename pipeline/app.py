@@ -8,6 +8,7 @@ DVC, the app reads ``params.yaml`` (``--config-dir . --config-name params``) and
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 import os
@@ -271,6 +272,13 @@ def stage(name: str, outputs):
                 _interrupted(name, run)
             except ConfigError as err:
                 _fail(f"error: {_as_typed(str(err), _TYPED_AS)}", 2)
+            except AttributeError as err:
+                # a step the experiment does not configure (no method, no config section): one line, exit 2
+                exp = None if run is None else run.__dict__.get("experiment")
+                if exp is None or not (err.obj is exp or dataclasses.is_dataclass(err.obj)):
+                    raise
+                _fail(f"error: {name}: experiment {exp.name!r} does not configure this stage (it has no "
+                      f"{err.name!r}); its stages: dvc.yaml's entries for {exp.name}", 2)
             except (OSError, ValueError, KeyError) as err:  # OSError: FileExistsError, PermissionError, ...
                 if os.environ.get("HYDRA_FULL_ERROR") == "1":
                     raise

@@ -148,8 +148,12 @@ def play(args):
     if video is None:
         episode = evaluate(exp.plant, exp.controller, theta[None], start[None], horizon, record_state=True)
     else:
+        import mujoco
+
+        # the plants' own MJCF name their camera "track"; another model (a configured one) gets MuJoCo's free camera
+        camera = "track" if mujoco.mj_name2id(exp.plant.model, mujoco.mjtObj.mjOBJ_CAMERA, "track") >= 0 else -1
         frames, episode = render_episode(exp.plant, exp.controller, theta, start, horizon, width=width,
-                                         height=height, fps=args.fps)
+                                         height=height, fps=args.fps, camera=camera)
         fps = args.fps if args.fps is not None else 1.0 / exp.plant.control_period
         write_gif(video, frames, fps)
     for key, value in exp.episode_outcome(episode).items():

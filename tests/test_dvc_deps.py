@@ -217,7 +217,7 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
-    new = {f"{g}@pendulum_copy" for g in ("demonstrate_model", "imitate_model", "train_model", "score")}
+    new = {f"{g}@pendulum_copy" for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "score")}
     assert dvc_status(repo) == new | {"gym_metrics"}
     _run([str(BIN / "dvc"), "repro"], repo)
     assert dvc_status(repo) == set()

@@ -39,7 +39,7 @@ from pipeline.io import Folder, npz_bytes
 PY = sys.executable
 BIN = Path(PY).parent
 STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report",
-                 "analyse", "media", "score", "gym_metrics",
+                 "analyse", "media", "score", "gym_metrics", "analyse_model",
                  "render_analysis")
 
 

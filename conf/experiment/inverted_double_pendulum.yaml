@@ -58,3 +58,8 @@ gym:
   inputs: ["obs:0", "atan2:1:3", "atan2:2:4"]   # obs = (x, sin q1, sin q2, cos q1, cos q2, ...)
   episodes: 100
   first_seed: 0
+analyse:                       # stage analyse_model: poles and margins on the linearisation, and a slice of
+  roa:                         # the region of attraction over two start coordinates (the others at train.start)
+    first: {coordinate: 0, low: -0.5, high: 0.5, count: 11}      # cart position, m
+    second: {coordinate: 1, low: -0.2, high: 0.2, count: 11}     # (first) hinge angle, rad
+    horizon: 500

@@ -49,3 +49,8 @@ gym:
   inputs: ["obs:0", "obs:1"]   # obs = (qpos, qvel)
   episodes: 100
   first_seed: 0
+analyse:                       # stage analyse_model: poles and margins on the linearisation, and a slice of
+  roa:                         # the region of attraction over two start coordinates (the others at train.start)
+    first: {coordinate: 0, low: -0.5, high: 0.5, count: 11}      # cart position, m
+    second: {coordinate: 1, low: -0.2, high: 0.2, count: 11}     # (first) hinge angle, rad
+    horizon: 500

@@ -37,6 +37,8 @@ inverted_pendulum:
   imitate: {horizon: 200}
   train: {runs: 1}
   gym: {episodes: 3}
+  analyse:
+    roa: {first: {count: 3}, second: {count: 3}, horizon: 100}
 inverted_double_pendulum:
   learners:
     enac: {updates: 2, horizon: 100, trials_per_update: 8}
@@ -44,3 +46,5 @@ inverted_double_pendulum:
   imitate: {horizon: 200}
   train: {runs: 1}
   gym: {episodes: 3}
+  analyse:
+    roa: {first: {count: 3}, second: {count: 3}, horizon: 100}

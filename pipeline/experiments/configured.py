@@ -4,8 +4,9 @@ Config section ``<name>`` (schema :class:`ConfiguredConfig`): the plant
 (:class:`zpolicy.plants.model.ModelParams`), the policy, the learners, the demonstrator
 (``demo.kind``: PD gains per input, an LQR split into per-input PD parts, or an LQG controller
 split exactly into one z-policy per input, both designed on the plant's own linearisation),
-the imitation, the training and, optionally, the Gymnasium environment that scores the result
-(``gym.env_id``; null: not scored). Stages: demonstrate, imitate, train, gym.
+the imitation, the training, the control analysis (``analyse``: a region-of-attraction slice over
+two start coordinates) and, optionally, the Gymnasium environment that scores the result
+(``gym.env_id``; null: not scored). Stages: demonstrate, imitate, train, analyse_model, score.
 """
 
 from __future__ import annotations
@@ -65,8 +66,47 @@ class GymConfig:
             for spec in self.inputs:
                 try:
                     parse_observation(spec)
-                except ValueError as err:
-                    raise ValueError(f"inputs: {err}") from None
+                except ValueError:
+                    need(False, "inputs", 'observation inputs "obs:<i>" or "atan2:<i_sin>:<i_cos>"', self.inputs)
+
+
+@dataclass
+class RoaAxis:
+    """One coordinate of the start state (its index in ``train.start``) swept over ``count`` values."""
+
+    coordinate: int
+    low: float
+    high: float
+    count: int
+
+    def __post_init__(self):
+        need(self.coordinate >= 0, "coordinate", "an index >= 0 into train.start", self.coordinate)
+        need(self.count >= 1, "count", ">= 1", self.count)
+        need(finite(self.low, self.high) and self.low <= self.high, "low", "finite and <= high", self.low)
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.low, self.high, self.count)
+
+
+@dataclass
+class RoaConfig:
+    """A region-of-attraction slice: ``first`` x ``second`` starts, every other coordinate at ``train.start``."""
+
+    first: RoaAxis
+    second: RoaAxis
+    horizon: int
+
+    def __post_init__(self):
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+        need(self.first.coordinate != self.second.coordinate, "second.coordinate", "another coordinate than first's",
+             self.second.coordinate)
+
+
+@dataclass
+class ModelAnalyseConfig:
+    """The control analysis (stage ``analyse_model``)."""
+
+    roa: RoaConfig
 
 
 TRIAL_STARTS = ("point", "distribution")
@@ -95,13 +135,30 @@ class ConfiguredConfig:
     imitate: ImitateConfig
     train: ConfiguredTrain
     gym: GymConfig
+    analyse: ModelAnalyseConfig
 
     def __post_init__(self):
+        try:  # every name the plant section uses, checked against the compiled model before any work
+            plant = ModelPlant(self.plant)
+        except ValueError as err:
+            raise ValueError(f"plant.{err}") from None
+        full = plant.model.nq + plant.model.nv
+        need(self.train.trial_starts != "distribution" or len(self.train.start) == full, "train.start",
+             f"a full state of {full} values (qpos then qvel) to train from the start distribution", self.train.start)
+        for key, start in (("demo.start", self.demo.start), ("train.start", self.train.start)):
+            if start is not None:
+                try:
+                    plant.check_starts(np.asarray(start, float)[None])
+                except ValueError as err:
+                    raise ValueError(f"{key}: {err}") from None
         k = len(self.plant.inputs)
         need(len(self.policy.degrees) == k, "policy.degrees", f"{k} degrees (one z-policy per input of "
              f"plant.inputs: {', '.join(self.plant.inputs)})", self.policy.degrees)
         if self.demo.kind == "pd":
             need(len(self.demo.gains) == k, "demo.gains", f"{k} [kp, kd] pairs (one per input)", self.demo.gains)
+        for key, axis in (("analyse.roa.first", self.analyse.roa.first), ("analyse.roa.second", self.analyse.roa.second)):
+            need(axis.coordinate < len(self.train.start), f"{key}.coordinate",
+                 f"an index into train.start ({len(self.train.start)} values)", axis.coordinate)
         if self.gym.env_id is not None:
             need(len(self.gym.inputs) == k, "gym.inputs", f"{k} observation inputs (one per z-policy)", self.gym.inputs)
 
@@ -117,14 +174,7 @@ class ConfiguredExperiment(Experiment):
         return tuple(f"e{i + 1} = {inp.reference} - {inp.quantity}" for i, inp in enumerate(self.cfg.plant.inputs.values()))
 
     def make_plant(self) -> ModelPlant:
-        plant = ModelPlant(self.cfg.plant)
-        for key, start in (("demo.start", self.cfg.demo.start), ("train.start", self.cfg.train.start)):
-            if start is not None:
-                try:
-                    plant.check_starts(np.asarray(start, float)[None])
-                except ValueError as err:
-                    raise ValueError(f"{self.name}.{key}: {err}") from None
-        return plant
+        return ModelPlant(self.cfg.plant)  # its names and the starts were checked with the config
 
     def train(self, variant, theta0, workers: int, progress: bool):
         """:meth:`Experiment.train`, the trials drawn from the plant's start distribution with ``trial_starts:
@@ -132,9 +182,6 @@ class ConfiguredExperiment(Experiment):
         from zpolicy.learn import train_parallel
 
         _, learner = self.learner(variant)
-        if self.cfg.train.trial_starts == "distribution" and len(self.start) != self.plant.model.nq + self.plant.model.nv:
-            raise ValueError(f"{self.name}.train.start must be a full state (qpos then qvel) to train from the start "
-                             "distribution")
         sampler = self.plant.start_states if self.cfg.train.trial_starts == "distribution" else None
         return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,
                               range(self.cfg.train.runs), workers=workers, progress=progress, trial_starts=sampler)

@@ -441,6 +441,28 @@ class ModelPlant(MujocoPlant):
             return None
         return rng.standard_normal((n_trials, horizon, self.n_inputs)) * self.noise
 
+    def check_starts(self, starts: ArrayLike) -> np.ndarray:
+        """``starts`` as floats, if each row is a state (qpos, or qpos then qvel) inside the failure rule.
+
+        Raises
+        ------
+        ValueError
+            For a malformed row, or naming the first start and failure bound it breaks.
+        """
+        starts = super().check_starts(starts)
+        batch = self.batch(starts.shape[0])
+        batch.reset(starts)
+        if self.needs_positions:
+            batch.sim.forward()
+        values = self.failure.read(batch._read())
+        low, high = self.failure_bounds
+        for i in range(starts.shape[0]):
+            for j, (name, bound) in enumerate(self.params.failure.items()):
+                if not low[j] <= values[i, j] <= high[j]:
+                    raise ValueError(f"start {starts[i].tolist()} breaks the failure rule {name}: {bound.quantity} = "
+                                     f"{values[i, j]:.6g} is outside [{bound.low}, {bound.high}]")
+        return starts
+
     def in_target(self, values: np.ndarray) -> np.ndarray:
         """Rows of target quantities (N, k) inside every target bound."""
         return _inside(values, self.target_bounds)

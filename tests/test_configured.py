@@ -1,0 +1,70 @@
+"""A configured experiment (conf/experiment/<name>.yaml alone) from the command line: its one-line errors,
+the stages it does not configure, and play on a model without the plants' camera."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pipeline.app import ROOT
+
+PY = sys.executable
+
+
+def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    return subprocess.run([PY, *args, f"hydra.run.dir={tmp_path / 'run'}"] if args[1].startswith("pipeline.")
+                          and args[1] != "pipeline.play" else [PY, *args], cwd=ROOT, capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.mark.parametrize("override, words", [
+    ("inverted_pendulum.plant.actuator=motor", ["inverted_pendulum.plant.actuator", "'motor'", "'slide'"]),
+    ("inverted_pendulum.plant.model=no/such.xml", ["inverted_pendulum.plant.model", "no such file"]),
+    ("inverted_pendulum.plant.inputs.x.quantity=qpos:cart", ["inverted_pendulum.plant.inputs", "no joint named 'cart'"]),
+    ("inverted_pendulum.plant.failure.angle.quantity=sensor:gyro", ["plant.failure", "no sensor named 'gyro'"]),
+    ("inverted_pendulum.policy.degrees=[4]", ["inverted_pendulum.policy.degrees", "x, angle"]),
+    ("inverted_pendulum.train.start=[0,0.5,0,0]", ["inverted_pendulum.train.start", "failure rule angle",
+                                                   "qpos:hinge = 0.5"]),
+    ("inverted_pendulum.train.start=[0,0.1]", ["inverted_pendulum.train.start", "full state of 4 values"]),
+    ("inverted_pendulum.demo.kind=mpc", ["inverted_pendulum.demo.kind", "pd, lqr, lqg"]),
+    ("inverted_pendulum.gym.inputs=[obs:0,sin:1]", ["inverted_pendulum.gym.inputs", "atan2"]),
+])
+def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2, res.stderr
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    for word in words:
+        assert word in lines[0]
+    assert not (tmp_path / "out").exists() and not (tmp_path / "run").exists()
+
+
+@pytest.mark.parametrize("stage", ["anchor", "generalise", "evaluate", "references"])
+def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, tmp_path):
+    res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"],
+              tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2, res.stderr
+    assert lines == [f"error: {stage}: experiment 'inverted_pendulum' does not configure this stage (it has no "
+                     f"{lines[0].split('has no ')[1]}"] if lines else False, res.stderr
+    assert "Traceback" not in res.stderr + res.stdout
+
+
+def test_score_refuses_an_experiment_without_a_gym_section(tmp_path):
+    res = run(["-m", "pipeline.score", "exp=cartpole", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"], tmp_path)
+    assert res.returncode == 2 and "stage score runs configured experiments" in res.stderr
+
+
+def test_play_falls_back_to_the_free_camera(tmp_path):
+    # the deployed policy file the pipeline commits (gym_metrics), played on Gymnasium's model, which names no
+    # camera "track"
+    policy = ROOT / "reports/policies/inverted_pendulum.json"
+    gif = tmp_path / "clip.gif"
+    res = run(["-m", "pipeline.play", "--policy", str(policy), "--horizon", "20", "--video", str(gif)], tmp_path)
+    assert res.returncode == 0, res.stderr
+    assert "inverted_pendulum" in res.stdout and "ran to the horizon" in res.stdout
+    assert gif.stat().st_size > 0
