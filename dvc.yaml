@@ -741,7 +741,6 @@ stages:
         - seed
         - ${item}.plant
         - ${item}.demo
-        - ${item}.train.start
       outs:
         - data/${item}/demo.npz
         - data/${item}/demo.json
@@ -785,7 +784,6 @@ stages:
         - ${item}.plant
         - ${item}.policy
         - ${item}.imitate
-        - ${item}.demo.start
         - ${item}.train.start
       outs:
         - data/${item}/initial.json
@@ -833,7 +831,6 @@ stages:
         - ${item}.policy
         - ${item}.learners
         - ${item}.train
-        - ${item}.demo.start
       outs:
         - data/${item}/train
 
@@ -881,7 +878,6 @@ stages:
         - ${item}.plant
         - ${item}.policy
         - ${item}.analyse
-        - ${item}.demo.start
         - ${item}.train.start
       outs:
         - data/${item}/analysis.json
@@ -930,8 +926,6 @@ stages:
         - ${item}.learners
         - ${item}.gym
         - ${item}.imitate.horizon
-        - ${item}.demo.start
-        - ${item}.train.start
       outs:
         - data/gym/${item}
 
