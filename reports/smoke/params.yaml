@@ -239,6 +239,257 @@ robot:
         capture_gap: 0.005
         capture_speed: 0.1
         capture_steps: 10
+inverted_pendulum:
+  learners:
+    enac:
+      trials_per_update: 8
+      updates: 2
+      horizon: 100
+      estimator: enac
+      baseline: constant
+      alpha: 0.01
+      regulariser: paper
+      step_rule: fixed
+      learning_rate: 1.0e-05
+      step_size: fixed
+      max_step: 0.0
+      guard: 'off'
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
+  plant:
+    model: gymnasium:envs/mujoco/assets/inverted_pendulum.xml
+    actuator: slide
+    inputs:
+      x:
+        quantity: qpos:slider
+        reference: 0.0
+        noise: 0.0
+      angle:
+        quantity: qpos:hinge
+        reference: 0.0
+        noise: 0.0
+    substeps: 2
+    ctrl_limits: null
+    failure:
+      angle:
+        quantity: qpos:hinge
+        low: -0.2
+        high: 0.2
+    target: {}
+    reward:
+      form: alive
+      alive: 1.0
+      penalties: {}
+    start:
+      qpos: null
+      qvel: null
+      qpos_noise: uniform
+      qvel_noise: uniform
+      qpos_scale: 0.01
+      qvel_scale: 0.01
+  policy:
+    degrees:
+    - 4
+    - 4
+    sigma: 0.3
+    mode: output
+  demo:
+    kind: lqr
+    gains: []
+    q:
+    - 1.0
+    - 10.0
+    - 0.1
+    - 0.1
+    r: 1.0
+    w: []
+    v: []
+    horizon: 300
+    start:
+    - 0.0
+    - 0.1
+    - 0.0
+    - 0.0
+  imitate:
+    ridge: 0.0
+    horizon: 200
+  train:
+    runs: 1
+    start:
+    - 0.0
+    - 0.1
+    - 0.0
+    - 0.0
+    trial_starts: distribution
+  gym:
+    env_id: InvertedPendulum-v5
+    inputs:
+    - obs:0
+    - obs:1
+    episodes: 3
+    first_seed: 0
+  analyse:
+    roa:
+      first:
+        coordinate: 0
+        low: -0.5
+        high: 0.5
+        count: 3
+      second:
+        coordinate: 1
+        low: -0.2
+        high: 0.2
+        count: 3
+      horizon: 100
+inverted_double_pendulum:
+  learners:
+    enac:
+      trials_per_update: 8
+      updates: 2
+      horizon: 100
+      estimator: enac
+      baseline: constant
+      alpha: 0.01
+      regulariser: paper
+      step_rule: fixed
+      learning_rate: 1.0e-05
+      step_size: fixed
+      max_step: 0.0
+      guard: 'off'
+      guard_margin: 0.0
+      guard_halvings: 4
+      line_search_scales:
+      - 0.5
+      - 1.0
+      - 2.0
+      line_search_trials: 4
+  plant:
+    model: gymnasium:envs/mujoco/assets/inverted_double_pendulum.xml
+    actuator: slide
+    inputs:
+      x:
+        quantity: qpos:slider
+        reference: 0.0
+        noise: 0.0
+      angle1:
+        quantity: qpos:hinge
+        reference: 0.0
+        noise: 0.0
+      angle2:
+        quantity: qpos:hinge2
+        reference: 0.0
+        noise: 0.0
+    substeps: 5
+    ctrl_limits: null
+    failure:
+      tip:
+        quantity: site:tip:z
+        low: 1.0
+        high: null
+    target: {}
+    reward:
+      form: alive
+      alive: 10.0
+      penalties:
+        x:
+          quantity: site:tip:x
+          weight: 0.01
+          reference: 0.0
+        z:
+          quantity: site:tip:z
+          weight: 1.0
+          reference: 2.0
+        v1:
+          quantity: qvel:hinge
+          weight: 0.001
+          reference: 0.0
+        v2:
+          quantity: qvel:hinge2
+          weight: 0.005
+          reference: 0.0
+    start:
+      qpos: null
+      qvel: null
+      qpos_noise: uniform
+      qvel_noise: normal
+      qpos_scale: 0.1
+      qvel_scale: 0.1
+  policy:
+    degrees:
+    - 7
+    - 7
+    - 7
+    sigma: 0.05
+    mode: output
+  demo:
+    kind: lqg
+    gains: []
+    q:
+    - 1.0
+    - 10.0
+    - 10.0
+    - 0.1
+    - 0.1
+    - 0.1
+    r: 1.0
+    w:
+    - 0.0001
+    - 0.0001
+    - 0.0001
+    - 0.0001
+    - 0.0001
+    - 0.0001
+    v:
+    - 0.0001
+    - 0.0001
+    - 0.0001
+    horizon: 300
+    start:
+    - 0.0
+    - 0.05
+    - -0.05
+    - 0.0
+    - 0.0
+    - 0.0
+  imitate:
+    ridge: 0.0
+    horizon: 200
+  train:
+    runs: 1
+    start:
+    - 0.0
+    - 0.05
+    - -0.05
+    - 0.0
+    - 0.0
+    - 0.0
+    trial_starts: distribution
+  gym:
+    env_id: InvertedDoublePendulum-v5
+    inputs:
+    - obs:0
+    - atan2:1:3
+    - atan2:2:4
+    episodes: 3
+    first_seed: 0
+  analyse:
+    roa:
+      first:
+        coordinate: 0
+        low: -0.5
+        high: 0.5
+        count: 3
+      second:
+        coordinate: 1
+        low: -0.2
+        high: 0.2
+        count: 3
+      horizon: 100
 profile: smoke
 seed: 0
 workers: 2
@@ -249,4 +500,7 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
+configured:
+- inverted_pendulum
+- inverted_double_pendulum
 policy_file: null
