@@ -3,7 +3,8 @@
 Reads ``<in_dir>/<experiment>/score.json`` and ``policy.json`` (stage ``score``) for each experiment of
 ``configured`` that names a Gymnasium environment, and writes ``metrics/gym.json`` as
 ``{"gym": {"<env id>": {mean, std, min, episodes, full_length, env_steps, demonstrator_mean,
-imitation_mean, experiment}}}`` and ``policies/<experiment>.json``, the deployed policy file byte for
+imitation_mean}}}`` (numbers only, as DVC's metrics are; which experiment scored an environment is in
+the stage's log and in each policy file) and ``policies/<experiment>.json``, the deployed policy file byte for
 byte, so that anyone can score it in Gymnasium without running the pipeline.
 """
 
@@ -22,7 +23,7 @@ log = logging.getLogger(__name__)
 def main(run: app.Run) -> None:
     """Collect the scores of the configured experiments."""
     inputs = run.require_inputs("the scores of stage score (data/gym)")
-    table = {}
+    table, scored_by = {}, {}
     for name in run.config.configured:
         score = inputs.json(f"{name}/score.json")
         if score.get("env_id") is None:
@@ -32,15 +33,16 @@ def main(run: app.Run) -> None:
         if missing:
             raise ValueError(f"{inputs.path(f'{name}/score.json')} lacks {', '.join(missing)}; "
                              f"rerun `dvc repro score@{name}`")
-        if score["env_id"] in table:
-            raise ValueError(f"experiments {table[score['env_id']]['experiment']} and {name} both score "
-                             f"{score['env_id']}; metrics/gym.json keys by environment")
-        table[score["env_id"]] = {**{k: score[k] for k in KEYS}, "experiment": name}
+        if score["env_id"] in scored_by:
+            raise ValueError(f"experiments {scored_by[score['env_id']]} and {name} both score {score['env_id']}; "
+                             "metrics/gym.json keys by environment")
+        scored_by[score["env_id"]] = name
+        table[score["env_id"]] = {k: score[k] for k in KEYS}
         run.out.write_bytes(f"policies/{name}.json", inputs.path(f"{name}/policy.json").read_bytes())
     run.out.write_metrics("gym", table)
     for env_id, row in table.items():
         log.info("%s (%s): mean %.1f, %d/%d episodes to the time limit, %d environment steps", env_id,
-                 row["experiment"], row["mean"], row["full_length"], row["episodes"], row["env_steps"])
+                 scored_by[env_id], row["mean"], row["full_length"], row["episodes"], row["env_steps"])
 
 
 if __name__ == "__main__":

@@ -289,10 +289,10 @@ def gym_section(gym: dict) -> list:
            "simulated to make the policy (the demonstration, the imitation's check, every exploring trial and "
            "line-search rollout of every run; evaluations not counted). The deployed policy files are "
            "`reports/policies/<experiment>.json`.", "",
-           "| environment | experiment | demonstrator mean | imitation mean | learned mean (std, min) | "
-           "episodes to the time limit | environment steps |", "|---|---|---|---|---|---|---|"]
+           "| environment | demonstrator mean | imitation mean | learned mean (std, min) | "
+           "episodes to the time limit | environment steps |", "|---|---|---|---|---|---|"]
     for env_id, r in gym.items():
-        out.append(f"| {env_id} | {r['experiment']} | {_fmt(r['demonstrator_mean'])} | {_fmt(r['imitation_mean'])} | "
+        out.append(f"| {env_id} | {_fmt(r['demonstrator_mean'])} | {_fmt(r['imitation_mean'])} | "
                    f"{_fmt(r['mean'])} ({_fmt(r['std'])}, {_fmt(r['min'])}) | {r['full_length']}/{r['episodes']} | "
                    f"{r['env_steps']:,} |")
     out += ["", f"Published deep-RL results (Tianshou's MuJoCo benchmark, `examples/mujoco/README.md` of "

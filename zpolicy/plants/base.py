@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import fields
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
 
@@ -20,7 +20,8 @@ if TYPE_CHECKING:  # mujoco is imported where it is used; the annotations only n
     import mujoco
     import mujoco.batch
 
-__all__ = ["Plant", "PlantBatch", "StepOutcome", "MujocoPlant", "MujocoBatch", "check_params", "unstable_mask"]
+__all__ = ["Plant", "PlantBatch", "StepOutcome", "Outcome", "MujocoPlant", "MujocoBatch", "check_params",
+           "unstable_mask"]
 
 
 class StepOutcome(Protocol):
@@ -31,6 +32,16 @@ class StepOutcome(Protocol):
     fill: np.ndarray  # reward counted for every remaining step after ``done``
     failed: np.ndarray  # bool: ended by a failure (subset of done)
     diverged: np.ndarray  # bool: the simulation produced a non-finite or exploding state
+
+
+class Outcome(NamedTuple):
+    """A control step's outcome, arrays of shape (N,): the :class:`StepOutcome` the MuJoCo plants return."""
+
+    reward: np.ndarray
+    done: np.ndarray
+    fill: np.ndarray
+    failed: np.ndarray
+    diverged: np.ndarray
 
 
 class PlantBatch(Protocol):

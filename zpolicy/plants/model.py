@@ -35,7 +35,7 @@ import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import MujocoBatch, MujocoPlant, unstable_mask
+from .base import MujocoBatch, MujocoPlant, Outcome, unstable_mask
 
 __all__ = [
     "Bound", "Input", "ModelBatch", "ModelParams", "ModelPlant", "Penalty", "Quantity", "Reward", "StartDistribution",
@@ -315,16 +315,6 @@ class ModelParams:
                 raise ValueError(f"ctrl_limits must be [low, high] with low < 0 < high, got {self.ctrl_limits!r}")
         if self.reward.form == "target" and not self.target:
             raise ValueError('reward.form "target" needs a target region: target is empty')
-
-
-class Outcome(NamedTuple):
-    """A control step's outcome, arrays of shape (N,), as :class:`zpolicy.plants.base.StepOutcome`."""
-
-    reward: np.ndarray
-    done: np.ndarray
-    fill: np.ndarray
-    failed: np.ndarray
-    diverged: np.ndarray
 
 
 class _Reader:

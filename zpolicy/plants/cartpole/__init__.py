@@ -11,13 +11,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from pathlib import Path
-from typing import NamedTuple
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..base import MujocoBatch, MujocoPlant, check_params, unstable_mask
+from ..base import MujocoBatch, MujocoPlant, Outcome, check_params, unstable_mask
 
 __all__ = [
     "CartPole", "CartPoleBatch", "CartPoleParams", "Outcome", "analytic_accelerations", "linearise",
@@ -140,16 +139,6 @@ def in_target(params: CartPoleParams, positions: ArrayLike) -> np.ndarray:
 
 def _in_target(params: CartPoleParams, abs_x, abs_angle) -> np.ndarray:
     return (abs_x <= params.target_x) & (abs_angle <= params.target_angle)
-
-
-class Outcome(NamedTuple):
-    """A control step's outcome, arrays of shape (N,), as :class:`zpolicy.plants.base.StepOutcome`."""
-
-    reward: np.ndarray
-    done: np.ndarray
-    fill: np.ndarray
-    failed: np.ndarray
-    diverged: np.ndarray
 
 
 class CartPoleBatch(MujocoBatch):
