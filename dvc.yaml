@@ -644,6 +644,7 @@ stages:
       - reports/metrics/analysis.json
       - reports/metrics/references.json
       - reports/metrics/gym.json
+      - reports/metrics/models.json
       - reports/media/cartpole_reg.gif
       - reports/media/cartpole_unreg.gif
       - reports/media/robot.gif
@@ -701,13 +702,13 @@ stages:
       - reports/REPORT.md:
           cache: false
 
-  # The configured experiments (conf/experiment/<name>.yaml, no module of their own; the list
-  # `configured` of params.yaml): each stage group runs over it. Their MJCF files come from installed
+  # The configured experiments (conf/experiment/<name>.yaml, no module of their own; the keys of
+  # `configured` in params.yaml, which each adds from its own defaults list): each stage group runs over them. Their MJCF files come from installed
   # packages (gymnasium's assets, pinned by uv.lock) and are not DVC deps.
   demonstrate_model:
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
         - pipeline/__init__.py
         - pipeline/app.py
@@ -739,18 +740,18 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.demo
+        - ${key}.plant
+        - ${key}.demo
       outs:
-        - data/${item}/demo.npz
-        - data/${item}/demo.json
+        - data/${key}/demo.npz
+        - data/${key}/demo.json
 
   imitate_model:
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.imitate ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
       deps:
-        - data/${item}/demo.npz
+        - data/${key}/demo.npz
         - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
@@ -781,19 +782,19 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.policy
-        - ${item}.imitate
-        - ${item}.train.start
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.imitate
+        - ${key}.train.start
       outs:
-        - data/${item}/initial.json
+        - data/${key}/initial.json
 
   train_model:   # the experiment's first learner (variant=null)
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.train ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}/train
+      cmd: ${python} -m pipeline.train ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}/train
       deps:
-        - data/${item}/initial.json
+        - data/${key}/initial.json
         - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
@@ -827,22 +828,22 @@ stages:
       params:
         - seed
         - workers
-        - ${item}.plant
-        - ${item}.policy
-        - ${item}.learners
-        - ${item}.train
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.learners
+        - ${key}.train
       outs:
-        - data/${item}/train
+        - data/${key}/train
 
 
   analyse_model:   # closed-loop poles and margins on MuJoCo's linearisation, and a region-of-attraction slice
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.analyse_model ${app} exp=${item} in_dir=data/${item} out_dir=data/${item}
+      cmd: ${python} -m pipeline.analyse_model ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
-        - data/${item}/demo.json
-        - data/${item}/initial.json
-        - data/${item}/train
+        - data/${key}/demo.json
+        - data/${key}/initial.json
+        - data/${key}/train
         - pipeline/__init__.py
         - pipeline/analyse_model.py
         - pipeline/app.py
@@ -875,21 +876,21 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.policy
-        - ${item}.analyse
-        - ${item}.train.start
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.analyse
+        - ${key}.train.start
       outs:
-        - data/${item}/analysis.json
+        - data/analysis/${key}
 
   score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.score ${app} exp=${item} in_dir=data/${item} out_dir=data/gym/${item}
+      cmd: ${python} -m pipeline.score ${app} exp=${key} in_dir=data/${key} out_dir=data/gym/${key}
       deps:
-        - data/${item}/demo.json
-        - data/${item}/initial.json
-        - data/${item}/train
+        - data/${key}/demo.json
+        - data/${key}/initial.json
+        - data/${key}/train
         - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/config.py
@@ -921,17 +922,18 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item}.plant
-        - ${item}.policy
-        - ${item}.learners
-        - ${item}.gym
-        - ${item}.imitate.horizon
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.learners
+        - ${key}.gym
+        - ${key}.imitate.horizon
       outs:
-        - data/gym/${item}
+        - data/gym/${key}
 
-  gym_metrics:   # every configured experiment's Gymnasium score in one metrics file, its deployed policy beside it
-    cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data/gym out_dir=reports
+  gym_metrics:   # every configured experiment's Gymnasium score and control analysis in metrics files, its deployed policy beside them
+    cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data out_dir=reports
     deps:
+      - data/analysis
       - data/gym
       - pipeline/__init__.py
       - pipeline/app.py
@@ -953,6 +955,8 @@ stages:
       - configured
     metrics:
       - reports/metrics/gym.json:
+          cache: false
+      - reports/metrics/models.json:
           cache: false
     outs:
       - reports/policies:

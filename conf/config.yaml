@@ -19,7 +19,7 @@ in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null:
 out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
 timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
 resume: false    # with -m and an existing hydra.sweep.dir: keep the complete jobs, rerun the others
-configured: [inverted_pendulum, inverted_double_pendulum]  # the experiments above with no module of their own (pipeline/experiments/): dvc.yaml runs its *_model stages over this list
+configured: {}     # filled by the experiments with no module of their own (conf/registry/configured.yaml): dvc.yaml's *_model stages run over its keys
 policy_file: null  # a policy file (train writes policies/run_<i>.json) that generalise/evaluate test instead of in_dir's learners
 
 hydra:

@@ -224,10 +224,18 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
               and not (own_code_only and experiments.is_configured(n))]
     sections = {} if no_experiment else {n: experiments.experiment_class(n).parse(root[n], n) for n in wanted}
     configured = [n for n in names if experiments.is_configured(n)]
-    if list(run.configured) != configured:
-        raise ConfigError(f"configured must list the experiments without a module of their own, in order: "
-                          f"{configured} (conf/config.yaml; dvc.yaml's stages of configured experiments run over it), "
-                          f"got {list(run.configured)}")
+    for n in configured:
+        if n not in run.configured:
+            raise ConfigError(f"configured.{n} is missing: conf/experiment/{n}.yaml has no module of its own, so its "
+                              f"defaults list must begin with `- /registry@_global_.configured.{n}: configured` "
+                              "(dvc.yaml's model stages run over the keys of configured)")
+    for n, entry in run.configured.items():
+        if n not in configured:
+            raise ConfigError(f"configured.{n}: {n!r} is not an experiment without a module of its own "
+                              f"({', '.join(configured) or 'there is none'}); its registry line names another experiment")
+        if entry != {"kind": "configured"}:
+            raise ConfigError(f"configured.{n} must be the registry entry {{kind: configured}} "
+                              f"(conf/registry/configured.yaml), got {entry!r}")
     if run.variant is not None and run.exp in sections and run.variant not in sections[run.exp].learners:
         raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
                           f"{', '.join(sections[run.exp].learners)}")

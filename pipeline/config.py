@@ -14,8 +14,9 @@ import dataclasses
 import math
 import typing
 from dataclasses import dataclass
-from typing import Any, List, Optional
+from typing import Any, Dict, List, Optional
 
+import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -123,6 +124,22 @@ def finite(*values) -> bool:
 
 
 @dataclass
+class Axis:
+    """``count`` values from ``low`` to ``high`` (a grid axis of start states)."""
+
+    low: float
+    high: float
+    count: int
+
+    def __post_init__(self):
+        need(self.count >= 1, "count", ">= 1", self.count)
+        need(finite(self.low, self.high) and self.low <= self.high, "low", "finite and <= high", self.low)
+
+    def values(self) -> np.ndarray:
+        return np.linspace(self.low, self.high, self.count)
+
+
+@dataclass
 class PolicyConfig:
     """The controller: one z-policy per controller input (Fig. 2)."""
 
@@ -189,7 +206,7 @@ class RunConfig:
     timings: Optional[str]
     resume: bool
     policy_file: Optional[str]
-    configured: List[str]  # the experiments without code of their own, for dvc.yaml's foreach (checked by load)
+    configured: Dict[str, Any]  # name -> registry entry of the experiments without code of their own (dvc.yaml's foreach; checked by load)
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -1,11 +1,18 @@
-"""Stage `gym_metrics`: every configured experiment's Gymnasium score in ``metrics/gym.json``.
+"""Stage `gym_metrics`: every configured experiment's Gymnasium score in ``metrics/gym.json`` and its control
+analysis in ``metrics/models.json``.
 
-Reads ``<in_dir>/<experiment>/score.json`` and ``policy.json`` (stage ``score``) for each experiment of
+Reads ``<in_dir>/gym/<experiment>/score.json`` and ``policy.json`` (stage ``score``) for each experiment of
 ``configured`` that names a Gymnasium environment, and writes ``metrics/gym.json`` as
 ``{"gym": {"<env id>": {mean, std, min, episodes, full_length, env_steps, demonstrator_mean,
 imitation_mean}}}`` (numbers only, as DVC's metrics are; which experiment scored an environment is in
 the stage's log and in each policy file) and ``policies/<experiment>.json``, the deployed policy file byte for
 byte, so that anyone can score it in Gymnasium without running the pipeline.
+
+Reads ``<in_dir>/analysis/<experiment>/analysis.json`` (stage ``analyse_model``) for every configured
+experiment and writes ``metrics/models.json`` as ``{"models": {"<experiment>": {"<policy>": {spectral_radius,
+disk_margin_alpha, gain_margin_lower, gain_margin_upper, phase_margin_deg, roa_fraction}}}}`` for the
+demonstrator, the imitation and the deployed learned run (numbers only; a margin that does not exist is left
+out).
 """
 
 from __future__ import annotations
@@ -14,7 +21,8 @@ import logging
 
 from pipeline import app
 
-OUTPUTS = ("metrics/gym.json", "policies/")
+OUTPUTS = ("metrics/gym.json", "metrics/models.json", "policies/")
+MARGINS = ("disk_margin_alpha", "gain_margin_lower", "gain_margin_upper", "phase_margin_deg")
 KEYS = ("mean", "std", "min", "episodes", "full_length", "env_steps", "demonstrator_mean", "imitation_mean")
 log = logging.getLogger(__name__)
 
@@ -22,27 +30,42 @@ log = logging.getLogger(__name__)
 @app.stage("gym_metrics", OUTPUTS)
 def main(run: app.Run) -> None:
     """Collect the scores of the configured experiments."""
-    inputs = run.require_inputs("the scores of stage score (data/gym)")
+    inputs = run.require_inputs("the scores of stage score and the analyses of stage analyse_model (data/)")
     table, scored_by = {}, {}
+    run.out.write_metrics("models", {name: _analysis(inputs.json(f"analysis/{name}/analysis.json"))
+                                     for name in run.config.configured})
     for name in run.config.configured:
-        score = inputs.json(f"{name}/score.json")
+        score = inputs.json(f"gym/{name}/score.json")
         if score.get("env_id") is None:
             log.info("%s names no Gymnasium environment: not scored", name)
             continue
         missing = [k for k in KEYS if k not in score]
         if missing:
-            raise ValueError(f"{inputs.path(f'{name}/score.json')} lacks {', '.join(missing)}; "
+            raise ValueError(f"{inputs.path(f'gym/{name}/score.json')} lacks {', '.join(missing)}; "
                              f"rerun `dvc repro score@{name}`")
         if score["env_id"] in scored_by:
             raise ValueError(f"experiments {scored_by[score['env_id']]} and {name} both score {score['env_id']}; "
                              "metrics/gym.json keys by environment")
         scored_by[score["env_id"]] = name
         table[score["env_id"]] = {k: score[k] for k in KEYS}
-        run.out.write_bytes(f"policies/{name}.json", inputs.path(f"{name}/policy.json").read_bytes())
+        run.out.write_bytes(f"policies/{name}.json", inputs.path(f"gym/{name}/policy.json").read_bytes())
     run.out.write_metrics("gym", table)
     for env_id, row in table.items():
         log.info("%s (%s): mean %.1f, %d/%d episodes to the time limit, %d environment steps", env_id,
                  scored_by[env_id], row["mean"], row["full_length"], row["episodes"], row["env_steps"])
+
+
+def _analysis(result: dict) -> dict:
+    """The numbers of one analysis.json (analyse_model) for the demonstrator, the imitation and the deployed run."""
+    loops = {"demonstrator": result["demonstrator"], "imitation": result["imitation"],
+             "learned": result["learned"][result["deployed_run"]]}
+    out = {}
+    for what, loop in loops.items():
+        row = {"spectral_radius": loop["spectral_radius"]}
+        row.update({k: loop["margins"][k] for k in MARGINS if loop["margins"].get(k) is not None})
+        row["roa_fraction"] = result["roa"][what]["fraction"]
+        out[what] = row
+    return out
 
 
 if __name__ == "__main__":

@@ -77,6 +77,23 @@ def best_section(root) -> list:
     return out
 
 
+def robust_section(root) -> list:
+    """The robust-learning study (``make robust``): its findings, computed from ``robust/study.json``."""
+    path = root / "robust" / "study.json"
+    if not path.exists():
+        return ["Not run yet (`make robust`).", ""]
+    from pipeline.robust import GOALS, sentences
+
+    study = json.loads(path.read_text())
+    return (["Learners that use the control analysis while they learn (issue 22): the certified step (each step "
+             "halved until the new policy's linearised closed loop has spectral radius <= rho_max), trials from the "
+             "66-start box, trials on plants with perturbed pole length and masses, and their combination; every "
+             "run's final policy measured on every axis (`pipeline/robust.py`).", ""]
+            + sentences(study["arms"], GOALS)
+            + ["", "![return against robustness](studies/robust/pareto.png)", "",
+               "Every arm and the references: [studies/robust/table.md](studies/robust/table.md).", ""])
+
+
 def studies_section(root) -> list:
     """Per study: its question, the computed headline from ``study.json``, its figure and table."""
     from pipeline.sweeps.study import sentences
@@ -304,6 +321,26 @@ def gym_section(gym: dict) -> list:
     return out + [""]
 
 
+def models_section(models: dict) -> list:
+    """The configured experiments' control analysis (stage analyse_model, collected in metrics/models.json)."""
+    if not models:
+        return ["No configured experiment.", ""]
+    out = ["The configured plants linearised by MuJoCo (`zpolicy.linearise`: `mjd_transitionFD` chained over the "
+           "substeps, or centred differences of the control-period step where MuJoCo refuses the integrator, as for "
+           "RK4), closed with each z-policy controller in state space (stage `analyse_model`): the closed loop's "
+           "spectral radius, the disk margin and the classical margins at the plant input, and the share of the "
+           "experiment's region-of-attraction slice (two start coordinates, `<experiment>.analyse.roa`) from which "
+           "the episode does not fail.", "",
+           "| experiment | policy | spectral radius | disk margin alpha | gain margin (lower, upper) | "
+           "phase margin, deg | region of attraction |", "|---|---|---|---|---|---|---|"]
+    for name, rows in models.items():
+        for what, r in rows.items():
+            gm = f"{_fmt(r.get('gain_margin_lower'), 3)}, {_fmt(r.get('gain_margin_upper'), 3)}"
+            out.append(f"| {name} | {what} | {r['spectral_radius']:.4f} | {_fmt(r.get('disk_margin_alpha'), 3)} | "
+                       f"{gm} | {_fmt(r.get('phase_margin_deg'), 1)} | {100 * r['roa_fraction']:.0f} % |")
+    return out + [""]
+
+
 def build(inputs: Folder, params: dict) -> str:
     cp = inputs.metrics("cartpole")
     rb = inputs.metrics("robot")
@@ -422,8 +459,10 @@ def build(inputs: Folder, params: dict) -> str:
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]
     out += ["## Control analysis", ""] + analysis_section(inputs.metrics("analysis"))
     out += ["## Gymnasium", ""] + gym_section(inputs.metrics("gym"))
+    out += ["### Control analysis of the configured plants", ""] + models_section(inputs.metrics("models"))
     out += ["## Studies", ""] + studies_section(inputs.root / "studies")
     out += ["## Beyond the paper's settings", ""] + best_section(inputs.root / "studies")
+    out += ["## Learning that keeps the controller robust", ""] + robust_section(inputs.root / "studies")
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "
             "logs its own, and `make timings` tabulates the last run's from `logs/timings/`.", ""]
     out += ["## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",

@@ -43,6 +43,21 @@ def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_pa
     assert not (tmp_path / "out").exists() and not (tmp_path / "run").exists()
 
 
+@pytest.mark.parametrize("override, words", [
+    ("~configured.inverted_pendulum", ["configured.inverted_pendulum is missing",
+                                       "- /registry@_global_.configured.inverted_pendulum: configured"]),
+    ("+configured.cartpole={kind: configured}", ["configured.cartpole", "not an experiment without a module"]),
+    ("configured.inverted_pendulum.kind=other", ["configured.inverted_pendulum must be the registry entry"]),
+])
+def test_the_registry_must_name_exactly_the_configured_experiments(override, words, tmp_path):
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    for word in words:
+        assert word in lines[0], res.stderr
+    assert not (tmp_path / "out").exists()
+
+
 @pytest.mark.parametrize("stage", ["anchor", "generalise", "evaluate", "references"])
 def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, tmp_path):
     res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"],

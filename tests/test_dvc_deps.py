@@ -34,7 +34,7 @@ BIN = Path(PY).parent
 PROBE = Path(__file__).resolve().parent / "probe"
 CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
-# (configured: every stage checks it against the experiments it is handed; dvc.yaml's foreach reads it)
+# (configured: every stage checks its keys against the experiments it is handed; dvc.yaml's foreach reads it)
 PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured"}
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
 # dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
@@ -202,17 +202,17 @@ def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly
 
 @pytest.mark.slow
 def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stages(probed):
-    """One YAML file and the two lines of conf/config.yaml: no Python, no dvc.yaml edit (issue 21)."""
+    """One YAML file and one list entry in conf/config.yaml: no Python, no dvc.yaml edit (issue 21)."""
     repo, _, _ = probed
     assert dvc_status(repo) == set()
     text = (repo / "conf/experiment/inverted_pendulum.yaml").read_text()
-    (repo / "conf/experiment/pendulum_copy.yaml").write_text(text.replace("env_id: InvertedPendulum-v5", "env_id: null"))
+    (repo / "conf/experiment/pendulum_copy.yaml").write_text(
+        text.replace("env_id: InvertedPendulum-v5", "env_id: null")
+        .replace("configured.inverted_pendulum: configured", "configured.pendulum_copy: configured"))
     config = repo / "conf/config.yaml"
-    lines = config.read_text().replace(
+    config.write_text(config.read_text().replace(
         "  - experiment@inverted_double_pendulum: inverted_double_pendulum",
-        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n  - experiment@pendulum_copy: pendulum_copy")
-    config.write_text(lines.replace("configured: [inverted_pendulum, inverted_double_pendulum]",
-                                    "configured: [inverted_pendulum, inverted_double_pendulum, pendulum_copy]"))
+        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n  - experiment@pendulum_copy: pendulum_copy"))
     smoke = (repo / "conf/profile/smoke.yaml").read_text()
     block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))

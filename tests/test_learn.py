@@ -195,7 +195,8 @@ def history(cartpole_imitation):
 def test_history_shapes_and_field_order(history):
     names = ["theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
              "spectral_radius", "lam", "grad_norm", "cond", "rank", "excluded", "step_norm", "guard",
-             "step_scale", "method", "trial_steps", "eval_steps", "search_steps", "seed_index"]
+             "step_scale", "method", "trial_steps", "eval_steps", "search_steps", "certified_scale",
+             "certified_rho", "certified_disk", "certified_unstable", "seed_index"]
     arrays = history.arrays()
     assert list(arrays) == names
     assert history.n_runs == 3 and history.n_updates == 2
@@ -309,9 +310,10 @@ def test_streams_reject_bad_arguments(args, name):
 
 def test_trial_starts_drawn_per_trial_from_the_runs_stream(cartpole_imitation):
     plant, theta0 = cartpole_imitation
-    ctrl, cfg = SumController((10, 10), 2.0), small_cfg(updates=2)
+    ctrl, point = SumController((10, 10), 2.0), small_cfg(updates=2)
+    cfg = small_cfg(updates=2, trial_starts="distribution")
     start = np.array([0.5, 0.05])
-    plain = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1])
+    plain = train(plant, ctrl, theta0, start, point, root_seed=5, seed_indices=[0, 1])
     # a sampler that always returns the start point: the same history bit for bit (its stream is apart)
     same = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1],
                  trial_starts=lambda rng, n: np.tile(start, (n, 1)) + 0.0 * rng.standard_normal((n, 1)))
@@ -332,3 +334,8 @@ def test_trial_starts_drawn_per_trial_from_the_runs_stream(cartpole_imitation):
     np.testing.assert_array_equal(again.theta, moved.theta)
     with pytest.raises(ValueError, match="trial_starts returned shape"):
         train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0], trial_starts=lambda rng, n: np.zeros((n, 3)))
+    with pytest.raises(ValueError, match="needs a start distribution"):
+        train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0])
+    # with "point" a sampler is not used
+    ignored = train(plant, ctrl, theta0, start, point, root_seed=5, seed_indices=[0, 1], trial_starts=box)
+    np.testing.assert_array_equal(ignored.theta, plain.theta)

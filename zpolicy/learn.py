@@ -22,6 +22,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from . import streams as _streams
+from .certify import certify_step
 from .controllers import SumController
 from .estimators import enac, reinforce
 from .learner_config import LearnerConfig
@@ -43,7 +44,8 @@ _ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval
 # History.method of an update that was skipped (no step taken), by reason
 SKIPPED_DIVERGED = "diverged"  # fewer than two exploring trials stayed finite
 SKIPPED_OVERFLOW = "overflow"  # the estimate or the step overflowed (FloatingPointError)
-SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW)
+SKIPPED_UNCERTIFIED = "uncertified"  # certify: no halving of the step certified the new policy
+SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW, SKIPPED_UNCERTIFIED)
 
 
 def is_skipped(method: ArrayLike) -> np.ndarray:
@@ -127,10 +129,16 @@ class History:
         episode, up to each episode's end: the environment steps a real plant would take.
     search_steps : ndarray of int, shape (S, U)
         Control steps of the update's line-search rollouts (0 without line search).
+    certified_scale, certified_rho, certified_disk, certified_unstable : ndarray, shape (S, U)
+        With ``certify``: the factor the certificate applied to the step (1 unchanged, 0 none
+        certified), and the closed-loop spectral radius, disk margin alpha and unstable share of
+        the perturbed copies of the policy kept (NaN without ``certify``; the disk margin NaN also
+        when ``disk_min`` is 0, the share without ``certify_perturbation``).
     method : ndarray of str, shape (S, U)
         The estimator's method (see :class:`Estimate`), or why the update was skipped:
-        ``"diverged"`` (fewer than two finite exploring trials) or ``"overflow"`` (the
-        estimate or the step overflowed). A skipped update keeps theta.
+        ``"diverged"`` (fewer than two finite exploring trials), ``"overflow"`` (the
+        estimate or the step overflowed) or ``"uncertified"`` (``certify``: no halving of the
+        step was certified). A skipped update keeps theta.
     seed_index : ndarray of int, shape (S,)
         The run's index in the learning streams (:func:`seed_streams`).
     """
@@ -154,6 +162,10 @@ class History:
     trial_steps: np.ndarray
     eval_steps: np.ndarray
     search_steps: np.ndarray
+    certified_scale: np.ndarray
+    certified_rho: np.ndarray
+    certified_disk: np.ndarray
+    certified_unstable: np.ndarray
     seed_index: np.ndarray
 
     @property
@@ -213,17 +225,21 @@ class History:
 
 
 def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generator]:
-    """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``, ``"starts"``.
+    """Independent generators of one learning run: ``"explore"``, ``"sensor"``, ``"search"``, ``"starts"``,
+    ``"perturb"``, ``"certify"``.
 
-    The four children of ``streams.sequence(root_seed, "learning", seed_index)`` (spawned in that
-    order, so the first three are those of the runs before ``"starts"`` existed).
+    The six children of ``streams.sequence(root_seed, "learning", seed_index)`` (spawned in that
+    order; a child depends on its index only, so the first three are those of the runs before
+    ``"starts"`` and the others existed).
     """
-    explore, sensor, search, starts = _streams.sequence(root_seed, "learning", seed_index).spawn(4)
+    explore, sensor, search, starts, perturb, certify = _streams.sequence(root_seed, "learning", seed_index).spawn(6)
     return {
         "explore": np.random.default_rng(explore),
         "sensor": np.random.default_rng(sensor),
         "search": np.random.default_rng(search),
         "starts": np.random.default_rng(starts),
+        "perturb": np.random.default_rng(perturb),
+        "certify": np.random.default_rng(certify),
     }
 
 
@@ -341,7 +357,7 @@ def _tile(a, reps):
 
 def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike, cfg: LearnerConfig,
           root_seed: int, seed_indices: Iterable[int], nthread: int = 1, progress: bool = False,
-          position: int = 0, trial_starts: StartSampler | None = None) -> History:
+          position: int = 0, trial_starts: StartSampler | None = None, plant_ss=None) -> History:
     """Run independent learning experiments in lockstep.
 
     Parameters
@@ -364,9 +380,12 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         Line of the progress bar (one per worker process).
     trial_starts : callable, optional
         ``trial_starts(rng, n) -> (n, len(start))`` start rows (e.g. a configured plant's
-        ``start_states``): each round's exploring trials and line-search rollouts start from rows
-        drawn from the run's ``"starts"`` stream; the evaluation episode stays at ``start``. None:
-        every episode starts at ``start`` (the paper).
+        ``start_states``), needed by ``cfg.trial_starts="distribution"``: each round's exploring
+        trials and line-search rollouts then start from rows drawn from the run's ``"starts"``
+        stream; the evaluation episode stays at ``start``. With ``"point"`` it is not used.
+    plant_ss : control.StateSpace, optional
+        The plant's linearisation (:func:`zpolicy.analysis.linearise_plant`), needed by
+        ``cfg.certify`` (:func:`zpolicy.certify.certify_step`).
 
     Returns
     -------
@@ -376,6 +395,15 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
     seed_indices = [int(s) for s in seed_indices]
     if not seed_indices:
         raise ValueError("seed_indices must name at least one learning experiment")
+    if cfg.certify and plant_ss is None:
+        raise ValueError("certify needs the plant's linearisation (plant_ss); this plant has none")
+    if cfg.trial_starts == "distribution" and trial_starts is None:
+        raise ValueError("trial_starts='distribution' needs a start distribution (trial_starts); this plant has none")
+    if cfg.trial_starts == "point":
+        trial_starts = None
+    perturbable = tuple(getattr(plant, "perturbable", ()))
+    if cfg.perturb > 0 and not perturbable:
+        raise ValueError("perturb > 0 needs a plant with perturbable physical parameters; this plant has none")
     if not controller.sigma > 0:
         raise ValueError(f"policy sigma must be > 0 to explore and learn, got {controller.sigma}")
     S, T, H, U = len(seed_indices), cfg.trials_per_update, cfg.horizon, cfg.updates
@@ -413,7 +441,14 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         "trial_steps": np.zeros((S, U + 1), int),
         "eval_steps": np.zeros((S, U + 1), int),
         "search_steps": np.zeros((S, U), int),
+        "certified_scale": np.full((S, U), np.nan),
+        "certified_rho": np.full((S, U), np.nan),
+        "certified_disk": np.full((S, U), np.nan),
+        "certified_unstable": np.full((S, U), np.nan),
     }
+    # the sampled certificate's perturbations: fixed per run, so every update is held to the same test
+    certify_z = [st["certify"].standard_normal((cfg.certify_draws, d)) if cfg.certify and cfg.certify_perturbation > 0
+                 else None for st in streams]
     thetas = _tile(theta0, S)
     rounds = range(U + 1)
     if progress:
@@ -437,6 +472,12 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         if trial_starts is not None:
             for i, st in enumerate(streams):
                 starts[i * per_seed : i * per_seed + T] = _drawn(trial_starts, st["starts"], T, start)
+        if cfg.perturb > 0:  # the exploring trials on perturbed plants, the evaluation on the nominal one
+            factors = np.ones((S * per_seed, len(perturbable)))
+            for i, st in enumerate(streams):
+                factors[i * per_seed : i * per_seed + T] += cfg.perturb * st["perturb"].uniform(
+                    -1.0, 1.0, (T, len(perturbable)))
+            batch.perturb(factors)
         theta_rows = np.repeat(thetas, per_seed, axis=0)
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
@@ -493,6 +534,14 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             except FloatingPointError:
                 hist["method"][i, k] = SKIPPED_OVERFLOW
                 continue
+            if cfg.certify:
+                kept = certify_step(plant_ss, controller, thetas[i], new, cfg, certify_z[i])
+                hist["certified_scale"][i, k], hist["certified_rho"][i, k] = kept.scale, kept.rho
+                hist["certified_disk"][i, k], hist["certified_unstable"][i, k] = kept.disk, kept.unstable
+                if not kept.ok:
+                    hist["method"][i, k] = SKIPPED_UNCERTIFIED
+                    continue
+                new, norm = kept.theta, norm * kept.scale
             hist["step_norm"][i, k], hist["guard"][i, k], hist["step_scale"][i, k] = norm, event, scales[i]
             thetas[i] = new
     hist["seed_index"] = np.asarray(seed_indices)
@@ -536,7 +585,13 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
 
 
 def _worker(args):
-    return train(*args[:-4], trial_starts=args[-4], nthread=args[-3], progress=args[-2], position=args[-1])
+    ss = args[-4]
+    if ss is not None:  # python-control's StateSpace does not pickle: its matrices travel
+        import control
+
+        ss = control.ss(*ss)
+    return train(*args[:-5], trial_starts=args[-5], plant_ss=ss, nthread=args[-3], progress=args[-2],
+                 position=args[-1])
 
 
 def _start_worker(parent: int) -> None:
@@ -547,7 +602,7 @@ def _start_worker(parent: int) -> None:
 
 def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
                    cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
-                   progress: bool = False, trial_starts: StartSampler | None = None) -> History:
+                   progress: bool = False, trial_starts: StartSampler | None = None, plant_ss=None) -> History:
     """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
 
     The result equals a single-process :func:`train` of the same seeds, since every
@@ -562,10 +617,11 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
     workers = max(1, min(int(workers), len(seed_indices)))
     if workers == 1:
         return train(plant, controller, theta0, start, cfg, root_seed, seed_indices, 1, progress,
-                     trial_starts=trial_starts)
+                     trial_starts=trial_starts, plant_ss=plant_ss)
     chunks = [list(c) for c in np.array_split(seed_indices, workers) if len(c)]
     ctx = mp.get_context("spawn")
-    jobs = [(plant, controller, theta0, start, cfg, root_seed, c, trial_starts, 1, progress, p)
+    ss = None if plant_ss is None else (plant_ss.A, plant_ss.B, plant_ss.C, plant_ss.D, plant_ss.dt)
+    jobs = [(plant, controller, theta0, start, cfg, root_seed, c, trial_starts, ss, 1, progress, p)
             for p, c in enumerate(chunks)]
     # the workers end with this process (a killed stage leaves no orphan that keeps training)
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,

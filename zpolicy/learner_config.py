@@ -8,12 +8,13 @@ import numpy as np
 
 from .estimators import BASELINES, REGULARISERS
 
-__all__ = ["LearnerConfig", "STEP_RULES", "STEP_SIZES", "GUARDS", "ESTIMATORS"]
+__all__ = ["LearnerConfig", "STEP_RULES", "STEP_SIZES", "GUARDS", "ESTIMATORS", "TRIAL_STARTS"]
 
 STEP_RULES = ("fixed", "line_search")
 STEP_SIZES = ("fixed", "kl")
 GUARDS = ("off", "shrink", "reject")
 ESTIMATORS = ("enac", "reinforce")
+TRIAL_STARTS = ("point", "distribution")
 
 
 @dataclass(frozen=True)
@@ -54,6 +55,41 @@ class LearnerConfig:
     guard_halvings : int
     line_search_scales : tuple of float
     line_search_trials : int
+    certify : bool
+        Certified step (off: the paper). The step that the rules above propose is halved up to
+        ``certify_halvings`` times until the linearised closed loop of the new policy (the plant's
+        linearisation, the z-policies in state space) has spectral radius <= ``rho_max`` and, with
+        ``disk_min`` > 0, disk margin alpha >= ``disk_min``; an update that no halving certifies is
+        skipped (``History.method`` ``"uncertified"``). :func:`zpolicy.learn.train` then needs the
+        plant's linearisation (``plant_ss``).
+    rho_max : float
+        In (0, 1].
+    disk_min : float
+        >= 0; 0 does not compute the disk margin.
+    certify_halvings : int
+        >= 0.
+    certify_perturbation : float
+        With ``certify``, > 0 adds a sampled robustness certificate: of ``certify_draws`` copies of
+        the new parameters, each times (1 + certify_perturbation z), z ~ N(0, 1) per entry (drawn
+        once per run from its ``"certify"`` stream), the share whose linearised closed loop is
+        unstable (spectral radius >= 1) must be at most ``certify_unstable``, or at most the current
+        policy's share (a step may not make it worse). 0: off.
+    certify_draws : int
+        >= 1.
+    certify_unstable : float
+        In [0, 1].
+    trial_starts : {"point", "distribution"}
+        ``point``: every exploring trial starts at the training start (the paper).
+        ``distribution``: each trial's start is drawn from the experiment's start distribution (the
+        cart-pole: uniform over the box of its generalisation grid, the 66 starts; a configured
+        plant: its ``plant.start``), from the run's ``"starts"`` stream. The evaluation episode
+        stays at the training start.
+    perturb : float
+        Robust trials (0: off, the paper): each exploring trial runs on the plant with every
+        perturbable physical parameter (the cart-pole: pole length, cart and pole masses) times
+        (1 + perturb u), u ~ U(-1, 1) per trial and parameter, from the run's ``"perturb"``
+        stream; in [0, 1), so that no parameter becomes non-positive. The evaluation episode and
+        the line search run on the nominal plant.
     """
 
     trials_per_update: int = 29
@@ -72,6 +108,15 @@ class LearnerConfig:
     guard_halvings: int = 4
     line_search_scales: tuple = (0.5, 1.0, 2.0)
     line_search_trials: int = 4
+    certify: bool = False
+    rho_max: float = 1.0
+    disk_min: float = 0.0
+    certify_halvings: int = 8
+    certify_perturbation: float = 0.0
+    certify_draws: int = 64
+    certify_unstable: float = 0.0
+    trial_starts: str = "point"
+    perturb: float = 0.0
 
     def __post_init__(self):
         def need(ok, name, what):
@@ -84,7 +129,8 @@ class LearnerConfig:
         def finite(name):
             return number(getattr(self, name)) and np.isfinite(getattr(self, name))
 
-        for name in ("trials_per_update", "updates", "horizon", "guard_halvings", "line_search_trials"):
+        for name in ("trials_per_update", "updates", "horizon", "guard_halvings", "line_search_trials",
+                     "certify_halvings", "certify_draws"):
             value = getattr(self, name)
             need(isinstance(value, (int, np.integer)) and not isinstance(value, bool), name, "an int")
         need(self.trials_per_update >= 2, "trials_per_update", ">= 2")
@@ -107,4 +153,15 @@ class LearnerConfig:
              and all(number(c) and np.isfinite(c) and c > 0 for c in scales),
              "line_search_scales", "a non-empty list of finite positive numbers")
         need(self.line_search_trials >= 1, "line_search_trials", ">= 1")
+        need(isinstance(self.certify, (bool, np.bool_)), "certify", "true or false")
+        need(finite("rho_max") and 0 < self.rho_max <= 1, "rho_max", "finite and in (0, 1]")
+        need(finite("disk_min") and self.disk_min >= 0, "disk_min", "finite and >= 0")
+        need(self.certify_halvings >= 0, "certify_halvings", ">= 0")
+        need(finite("certify_perturbation") and self.certify_perturbation >= 0, "certify_perturbation",
+             "finite and >= 0")
+        need(self.certify_draws >= 1, "certify_draws", ">= 1")
+        need(finite("certify_unstable") and 0 <= self.certify_unstable <= 1, "certify_unstable", "in [0, 1]")
+        need(self.trial_starts in TRIAL_STARTS, "trial_starts", f"one of {TRIAL_STARTS}")
+        need(finite("perturb") and 0 <= self.perturb < 1, "perturb",
+             "finite and in [0, 1) (1 or more makes a plant parameter non-positive)")
         object.__setattr__(self, "line_search_scales", tuple(float(c) for c in self.line_search_scales))

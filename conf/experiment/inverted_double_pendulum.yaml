@@ -3,6 +3,7 @@
 # imitating a deliberately modest LQG controller (MuJoCo's own linearisation, split exactly into
 # one degree-7 part per input); scored in Gymnasium itself.
 defaults:
+  - /registry@_global_.configured.inverted_double_pendulum: configured   # dvc.yaml's model stages run for it
   - /learner@learners.enac: gym
   - _self_
 
@@ -51,8 +52,7 @@ imitate:
   horizon: 1000
 train:
   runs: 2
-  start: [0.0, 0.05, -0.05, 0.0, 0.0, 0.0]   # the evaluation episode's start
-  trial_starts: distribution   # every trial from Gymnasium's reset distribution (plant.start), per run's stream
+  start: [0.0, 0.05, -0.05, 0.0, 0.0, 0.0]   # the evaluation episode's start (trials: learners.*.trial_starts)
 gym:
   env_id: InvertedDoublePendulum-v5
   inputs: ["obs:0", "atan2:1:3", "atan2:2:4"]   # obs = (x, sin q1, sin q2, cos q1, cos q2, ...)

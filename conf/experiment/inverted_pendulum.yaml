@@ -2,6 +2,7 @@
 # configured only: no Python. Two z-policies on the cart position and the pole angle, imitating an
 # LQR on MuJoCo's own linearisation split into per-input PD parts; scored in Gymnasium itself.
 defaults:
+  - /registry@_global_.configured.inverted_pendulum: configured   # dvc.yaml's model stages run for it
   - /learner@learners.enac: gym
   - _self_
 
@@ -43,7 +44,6 @@ imitate:
 train:
   runs: 2
   start: [0.0, 0.1, 0.0, 0.0]   # the evaluation episode's start
-  trial_starts: distribution   # every trial from Gymnasium's reset distribution (plant.start), per run's stream
 gym:
   env_id: InvertedPendulum-v5
   inputs: ["obs:0", "obs:1"]   # obs = (qpos, qvel)

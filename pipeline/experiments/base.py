@@ -36,6 +36,9 @@ class Experiment:
     schema: type = None
     figures: tuple = ()
     input_names: tuple = ()  # what each z-policy reads, for policy files
+    linearised: bool = False  # the plant has a linearisation (zpolicy.analysis.linearise_plant): certify works
+    has_start_distribution: bool = False  # start_distribution() exists: trial_starts "distribution" works
+    perturbable: tuple = ()  # the plant's perturbable physical parameters: perturb > 0 works
 
     def __init__(self, cfg, seed: int):
         self.cfg = cfg
@@ -44,7 +47,19 @@ class Experiment:
     @classmethod
     def parse(cls, node, path: str):
         """The experiment's config section, typed (see :func:`pipeline.config.typed`)."""
-        return typed(cls.schema, node, path)
+        section = typed(cls.schema, node, path)
+        for name, learner in section.learners.items():
+            key = f"{path}.learners.{name}"
+            if learner.certify and not cls.linearised:
+                raise ConfigError(f"{key}.certify: a certified step needs the plant's linearisation, which "
+                                  f"experiment {path} has not")
+            if learner.trial_starts == "distribution" and not cls.has_start_distribution:
+                raise ConfigError(f"{key}.trial_starts: experiment {path} has no start distribution to draw from "
+                                  "(use point)")
+            if learner.perturb > 0 and not cls.perturbable:
+                raise ConfigError(f"{key}.perturb: experiment {path}'s plant has no perturbable physical "
+                                  "parameters (use 0)")
+        return section
 
     # ------------------------------------------------------------------ objects
     def make_plant(self):
@@ -187,10 +202,24 @@ class Experiment:
                 "outcome": "failed" if episode.failed[0] else "ran to the horizon",
                 "steps": end + 1 if end < horizon else horizon}
 
+    def start_distribution(self):
+        """``sampler(rng, n) -> (n, start_dim)``: where a learner with ``trial_starts: distribution`` starts its trials."""
+        raise NotImplementedError
+
+    def linearisation(self, learner: LearnerConfig):
+        """The plant's linearisation where ``learner`` certifies its steps, else None."""
+        if not learner.certify:
+            return None
+        from zpolicy.analysis import linearise_plant
+
+        return linearise_plant(self.plant)
+
     def train(self, variant: str | None, theta0, workers: int, progress: bool) -> History:
         _, learner = self.learner(variant)
+        sampler = self.start_distribution() if learner.trial_starts == "distribution" else None
         return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,
-                              range(self.cfg.train.runs), workers=workers, progress=progress)
+                              range(self.cfg.train.runs), workers=workers, progress=progress, trial_starts=sampler,
+                              plant_ss=self.linearisation(learner))
 
     def render(self, inputs, out) -> dict:
         """Write ``figures`` into ``out`` from the stage outputs in ``inputs``; returns the metrics."""

@@ -14,10 +14,11 @@ import numpy as np
 import pandas as pd
 
 from pipeline import metrics
-from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
+from pipeline.config import Axis, ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
 from zpolicy.learn import LearnerConfig
+from zpolicy.plants.base import UniformStarts
 from zpolicy.plants.cartpole import CartPole, CartPoleParams, discrete_lqr, in_target, run_state_feedback
 from zpolicy.rollout import evaluate
 
@@ -82,20 +83,6 @@ class ReferencesConfig:
 
 
 @dataclass
-class Axis:
-    low: float
-    high: float
-    count: int
-
-    def __post_init__(self):
-        need(self.count >= 1, "count", ">= 1", self.count)
-        need(finite(self.low, self.high) and self.low <= self.high, "low", "finite and <= high", self.low)
-
-    def values(self) -> np.ndarray:
-        return np.linspace(self.low, self.high, self.count)
-
-
-@dataclass
 class GeneraliseConfig:
     """The grid of start states (x, angle) the final policies are tested from."""
 
@@ -154,6 +141,9 @@ class CartPoleConfig:
 class CartPoleExperiment(Experiment):
     name = "cartpole"
     schema = CartPoleConfig
+    linearised = True
+    has_start_distribution = True
+    perturbable = CartPole.perturbable
     input_names = ("e1 = -x (cart position, m)", "e2 = -angle (pole angle, rad)")
     figures = ("figures/fig3.png", "plots/fig3.csv", "metrics/cartpole.json")
     analysis_figures = ("figures/analysis_spectral_radius.png", "figures/analysis_poles.png",
@@ -161,6 +151,11 @@ class CartPoleExperiment(Experiment):
 
     def make_plant(self) -> CartPole:
         return CartPole(self.cfg.plant)
+
+    def start_distribution(self) -> UniformStarts:
+        """Uniform over the box of the generalisation grid (its 66 starts' corners), (x, angle) at rest."""
+        g = self.cfg.generalise
+        return UniformStarts((g.positions.low, g.angles.low), (g.positions.high, g.angles.high))
 
     def demonstrate(self) -> tuple[dict, dict]:
         """The PD sample controllers from ``demo.start``, both parts recorded (section V-A)."""

@@ -16,7 +16,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from pipeline.config import ImitateConfig, PolicyConfig, finite, need
+from pipeline.config import Axis, ImitateConfig, PolicyConfig, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.analysis_linear import linearise_plant
 from zpolicy.demonstrators import lqg_controllers, lqr_pd_gains, pd_controllers
@@ -71,21 +71,14 @@ class GymConfig:
 
 
 @dataclass
-class RoaAxis:
+class RoaAxis(Axis):
     """One coordinate of the start state (its index in ``train.start``) swept over ``count`` values."""
 
-    coordinate: int
-    low: float
-    high: float
-    count: int
+    coordinate: int = 0
 
     def __post_init__(self):
         need(self.coordinate >= 0, "coordinate", "an index >= 0 into train.start", self.coordinate)
-        need(self.count >= 1, "count", ">= 1", self.count)
-        need(finite(self.low, self.high) and self.low <= self.high, "low", "finite and <= high", self.low)
-
-    def values(self) -> np.ndarray:
-        return np.linspace(self.low, self.high, self.count)
+        super().__post_init__()
 
 
 @dataclass
@@ -109,21 +102,16 @@ class ModelAnalyseConfig:
     roa: RoaConfig
 
 
-TRIAL_STARTS = ("point", "distribution")
-
-
 @dataclass
 class ConfiguredTrain:
-    """Independent learning runs (seeds 0..runs-1); where their trials start."""
+    """Independent learning runs (seeds 0..runs-1) and their training start."""
 
     runs: int
-    start: List[float]      # the evaluation episode's start (and every trial's, with trial_starts: point)
-    trial_starts: str       # "point": every trial at start (the paper); "distribution": drawn per trial from plant.start
+    start: List[float]      # the evaluation episode's start (and every trial's, with learners.*.trial_starts: point)
 
     def __post_init__(self):
         need(self.runs >= 1, "runs", ">= 1", self.runs)
         need(len(self.start) >= 1 and finite(*self.start), "start", "a non-empty list of finite numbers", self.start)
-        need(self.trial_starts in TRIAL_STARTS, "trial_starts", f"one of {', '.join(TRIAL_STARTS)}", self.trial_starts)
 
 
 @dataclass
@@ -143,8 +131,10 @@ class ConfiguredConfig:
         except ValueError as err:
             raise ValueError(f"plant.{err}") from None
         full = plant.model.nq + plant.model.nv
-        need(self.train.trial_starts != "distribution" or len(self.train.start) == full, "train.start",
-             f"a full state of {full} values (qpos then qvel) to train from the start distribution", self.train.start)
+        distributed = [n for n, learner in self.learners.items() if learner.trial_starts == "distribution"]
+        need(not distributed or len(self.train.start) == full, "train.start",
+             f"a full state of {full} values (qpos then qvel) for learners.{distributed[0] if distributed else ''}"
+             ".trial_starts: distribution", self.train.start)
         for key, start in (("demo.start", self.demo.start), ("train.start", self.train.start)):
             if start is not None:
                 try:
@@ -167,6 +157,8 @@ class ConfiguredExperiment(Experiment):
     """An experiment on a :class:`~zpolicy.plants.model.ModelPlant`; ``name`` is its config section's."""
 
     schema = ConfiguredConfig
+    linearised = True
+    has_start_distribution = True
     figures = ()
 
     @property
@@ -176,15 +168,9 @@ class ConfiguredExperiment(Experiment):
     def make_plant(self) -> ModelPlant:
         return ModelPlant(self.cfg.plant)  # its names and the starts were checked with the config
 
-    def train(self, variant, theta0, workers: int, progress: bool):
-        """:meth:`Experiment.train`, the trials drawn from the plant's start distribution with ``trial_starts:
-        distribution`` (each run's ``"starts"`` stream, :func:`zpolicy.learn.seed_streams`)."""
-        from zpolicy.learn import train_parallel
-
-        _, learner = self.learner(variant)
-        sampler = self.plant.start_states if self.cfg.train.trial_starts == "distribution" else None
-        return train_parallel(self.plant, self.controller, theta0, self.start, learner, self.seed,
-                              range(self.cfg.train.runs), workers=workers, progress=progress, trial_starts=sampler)
+    def start_distribution(self):
+        """The plant's start distribution (``plant.start``: Gymnasium's reset for the examples)."""
+        return self.plant.start_states
 
     def demonstrator(self):
         """``(controller, theta)`` of the configured demonstrator."""

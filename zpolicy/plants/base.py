@@ -11,7 +11,7 @@ part of that protocol; :func:`check_params` the usual parameter checks.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from typing import TYPE_CHECKING, Any, NamedTuple, Protocol
 
 import numpy as np
@@ -67,12 +67,36 @@ class PlantBatch(Protocol):
 class Plant(Protocol):
     control_period: float
     n_inputs: int
+    # physical parameters whose batch's ``perturb(factors)`` scales them per simulation (robust trials,
+    # LearnerConfig.perturb); a plant without it cannot be perturbed
+    perturbable: tuple[str, ...]
 
     def batch(self, n_sims: int, nthread: int = 1) -> PlantBatch:
         """A batch of ``n_sims`` simulations run on ``nthread`` threads."""
 
     def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int) -> np.ndarray | None:
         """Sensor noise for whole episodes, (n_trials, horizon, n_inputs), or None if noise-free."""
+
+
+@dataclass(frozen=True)
+class UniformStarts:
+    """A start distribution: rows uniform over the box ``[low, high]`` (a learner's ``trial_starts``).
+
+    ``UniformStarts(low, high)(rng, n)`` is ``rng.uniform(low, high, (n, len(low)))``.
+    """
+
+    low: tuple
+    high: tuple
+
+    def __post_init__(self):
+        low, high = np.asarray(self.low, float), np.asarray(self.high, float)
+        if low.ndim != 1 or low.shape != high.shape or not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))) \
+                or np.any(low > high):
+            raise ValueError(f"low and high must be finite rows of one length with low <= high, got {self.low}, "
+                             f"{self.high}")
+
+    def __call__(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        return rng.uniform(np.asarray(self.low, float), np.asarray(self.high, float), (n, len(self.low)))
 
 
 _BAD_STATE_WARNINGS = None
@@ -160,6 +184,7 @@ class MujocoPlant:
     params_class: type
     batch_class: type
     n_inputs: int
+    perturbable: tuple = ()  # see Plant
 
     def __init__(self, params: Any = None):
         if params is None:

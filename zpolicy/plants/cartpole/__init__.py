@@ -164,6 +164,27 @@ class CartPoleBatch(MujocoBatch):
         y = self.qpos if sensor_noise is None else self.qpos + sensor_noise
         return -y  # e = w - y with w = 0
 
+    def perturb(self, factors: ArrayLike) -> None:
+        """Run simulation i with its physical parameters ``CartPole.perturbable`` times ``factors[i]``.
+
+        ``factors`` is (n_sims, 3), (half_length, mass_cart, mass_pole) order, every entry > 0; rows of
+        ones are the nominal plant. The pole stays a uniform rod (its inertia follows its mass and
+        length, as :func:`build_model` writes it); MuJoCo's derived constants are recomputed per
+        simulation. Holds until the next call (a reset keeps it).
+        """
+        f = np.asarray(factors, dtype=float)
+        if f.shape != (self.n_sims, 3) or not np.all(np.isfinite(f)) or not np.all(f > 0):
+            raise ValueError(f"factors must be ({self.n_sims}, 3) finite positive numbers, got shape {f.shape}")
+        p, model = self.params, self.plant.model
+        cart, pole = model.body("cart").id, model.body("pole").id
+        half, m_pole = p.half_length * f[:, 0], p.mass_pole * f[:, 2]
+        inertia = m_pole * (2 * half) ** 2 / 12.0
+        mass, ipos, body_inertia = (self.sim.expand(n) for n in ("body_mass", "body_ipos", "body_inertia"))
+        mass[:, cart], mass[:, pole] = p.mass_cart * f[:, 1], m_pole
+        ipos[:, pole] = np.stack([np.zeros_like(half), np.zeros_like(half), half], axis=1)
+        body_inertia[:, pole] = np.stack([inertia, inertia, np.full_like(inertia, 1e-6)], axis=1)
+        self.sim.set_const()
+
     def apply(self, u: ArrayLike) -> None:
         self.ctrl[:, 0] = u
         self.sim.step(nstep=self.params.substeps)
@@ -204,6 +225,7 @@ class CartPole(MujocoPlant):
     n_inputs = 2
     params_class = CartPoleParams
     batch_class = CartPoleBatch
+    perturbable = ("half_length", "mass_cart", "mass_pole")  # what CartPoleBatch.perturb scales
     build_model = staticmethod(build_model)
 
     def check_starts(self, starts: ArrayLike) -> np.ndarray:
