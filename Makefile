@@ -75,12 +75,15 @@ studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores) and re
 	[ $$? -le 3 ] || exit 1; \
 	if [ -n "$$failed" ]; then echo "studies with a failed job (see their tables):$$failed"; exit 1; fi
 
-robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 25 min on 2 cores): reports/studies/robust/, reports/metrics/robust.json
+robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 30 min on 2 cores): reports/studies/robust/, reports/metrics/robust.json
 	$(BIN)/dvc repro train@cartpole-reg references analyse
 	$(BIN)/python -m pipeline.train -m +sweep=robust hydra/launcher=local workers=1 progress=false resume=true
 	$(BIN)/python -m pipeline.train -m +arm=robust-best variant=reg cartpole.train.runs=20 \
 	  hydra.sweep.dir=multirun/robust/best workers=2 progress=false resume=true
+	$(BIN)/python -m pipeline.train -m +arm=robust-certify_alpha0 variant=reg cartpole.train.runs=20 \
+	  hydra.sweep.dir=multirun/robust/certify_alpha0 workers=2 progress=false resume=true
 	$(BIN)/python -m pipeline.robust --arm paper=data/cartpole/train/reg \
 	  --arm certify=multirun/robust/arms/0 --arm certify_alpha0=multirun/robust/arms/1 \
 	  --arm starts=multirun/robust/arms/2 --arm perturb=multirun/robust/arms/3 \
-	  --arm best_10=multirun/robust/arms/4 --arm best=multirun/robust/best/0
+	  --arm sampled=multirun/robust/arms/4 --arm best_10=multirun/robust/arms/5 --arm best=multirun/robust/best/0 \
+	  --arm certify_alpha0_20=multirun/robust/certify_alpha0/0

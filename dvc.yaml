@@ -41,6 +41,9 @@ stages:
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -49,9 +52,11 @@ stages:
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
+        - zpolicy/linearise.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
         - zpolicy/streams.py
@@ -84,6 +89,9 @@ stages:
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -92,9 +100,11 @@ stages:
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
+        - zpolicy/linearise.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
         - zpolicy/streams.py
@@ -131,6 +141,9 @@ stages:
         - pipeline/train.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -139,9 +152,11 @@ stages:
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
+        - zpolicy/linearise.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
         - zpolicy/policy.py
         - zpolicy/policy_file.py
         - zpolicy/rollout.py
@@ -171,6 +186,9 @@ stages:
       - pipeline/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -179,10 +197,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -211,6 +231,9 @@ stages:
       - pipeline/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -219,10 +242,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -258,6 +283,9 @@ stages:
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -266,9 +294,11 @@ stages:
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
+        - zpolicy/linearise.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
         - zpolicy/streams.py
@@ -306,6 +336,7 @@ stages:
       - zpolicy/analysis.py
       - zpolicy/analysis_linear.py
       - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -356,6 +387,9 @@ stages:
       - pipeline/render_analysis.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -364,10 +398,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -407,6 +443,9 @@ stages:
       - pipeline/references.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -415,10 +454,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/references.py
       - zpolicy/rollout.py
@@ -454,6 +495,9 @@ stages:
       - pipeline/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -462,10 +506,12 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/render.py
       - zpolicy/rollout.py
@@ -499,6 +545,9 @@ stages:
       - pipeline/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -507,11 +556,13 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/render.py
       - zpolicy/rollout.py
@@ -549,6 +600,9 @@ stages:
       - pipeline/stats.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -557,9 +611,11 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -600,6 +656,9 @@ stages:
       - pipeline/stats.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -608,11 +667,13 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -668,6 +729,7 @@ stages:
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/report.py
+      - pipeline/robust.py
       - pipeline/stats.py
       - pipeline/sweeps/__init__.py
       - pipeline/sweeps/discover.py
@@ -675,6 +737,9 @@ stages:
       - pipeline/sweeps/tables.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
+      - zpolicy/analysis_linear.py
+      - zpolicy/analysis_margins.py
+      - zpolicy/certify.py
       - zpolicy/controllers.py
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
@@ -683,12 +748,14 @@ stages:
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
+      - zpolicy/linearise.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
+      - zpolicy/plants/model.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
       - zpolicy/streams.py
@@ -722,6 +789,8 @@ stages:
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -764,6 +833,8 @@ stages:
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -808,6 +879,8 @@ stages:
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -858,6 +931,7 @@ stages:
         - zpolicy/analysis.py
         - zpolicy/analysis_linear.py
         - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
@@ -903,6 +977,8 @@ stages:
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
         - zpolicy/controllers.py
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py

@@ -399,15 +399,15 @@ inverted_double_pendulum:
   learners:
     enac:
       trials_per_update: 20
-      updates: 10
+      updates: 20
       horizon: 100
       estimator: enac
       baseline: constant
       alpha: 0.01
       regulariser: paper
       step_rule: fixed
-      learning_rate: 1.0e-05
-      step_size: fixed
+      learning_rate: 0.01
+      step_size: kl
       max_step: 0.0
       guard: 'off'
       guard_margin: 0.0
@@ -417,8 +417,8 @@ inverted_double_pendulum:
       - 1.0
       - 2.0
       line_search_trials: 4
-      certify: false
-      rho_max: 1.0
+      certify: true
+      rho_max: 0.99
       disk_min: 0.0
       certify_halvings: 8
       certify_perturbation: 0.0

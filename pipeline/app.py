@@ -250,6 +250,24 @@ def _output_folder(run: RunConfig, declared) -> Folder:
     return Folder(Path(HydraConfig.get().runtime.output_dir), declared)
 
 
+def _help_experiments(*, _root_) -> str:
+    """``${zpolicy_experiments:}`` in ``--help``: every experiment of the registry and its learners."""
+    rows = []
+    for n in experiments.names():
+        section = _root_.get(n) or {}
+        learners = ", ".join(section.get("learners", {}) or {}) or "none"
+        kind = "configured, conf/experiment/" + n + ".yaml" if experiments.is_configured(n) else "its own module"
+        rows.append(f"{n} ({kind}; learners {learners})")
+    return "\n".join(f"{'':29}{r}" for r in rows).lstrip()
+
+
+def _register_resolvers() -> None:
+    from omegaconf import OmegaConf
+
+    if not OmegaConf.has_resolver("zpolicy_experiments"):
+        OmegaConf.register_new_resolver("zpolicy_experiments", _help_experiments)
+
+
 def stage(name: str, outputs):
     """Turn ``fn(run)`` into the Hydra app of stage ``name``.
 
@@ -310,6 +328,7 @@ def stage(name: str, outputs):
                 _interrupted(name, None)
             # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
             sys.argv = [sys.argv[0]] + argv + [f"hydra.job.name={name}"]
+            _register_resolvers()
             try:
                 hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
             except KeyboardInterrupt:  # before the task started (the task reports its own)

@@ -61,6 +61,7 @@ def pin() -> dict:
     if _PINNED or _PROBLEMS:
         return dict(_PINNED)
     env = {"OPENBLAS_NUM_THREADS": THREADS, "OMP_NUM_THREADS": THREADS}
+    enabled = "NPY_ENABLE_CPU_FEATURES" in os.environ
     if platform.machine().lower() not in ("x86_64", "amd64"):
         _PROBLEMS.append(f"{platform.machine()} is not x86-64: no kernel pinned")
     elif _has_avx2() is False:
@@ -68,7 +69,9 @@ def pin() -> dict:
     else:
         env.update(OPENBLAS_CORETYPE=KERNEL, NPY_DISABLE_CPU_FEATURES=NUMPY_DISABLED)
         os.environ.pop("NPY_ENABLE_CPU_FEATURES", None)
-    if "numpy" in sys.modules:
+    # a numpy loaded under this very environment (a sweep's worker inherits it) chose the pinned kernels already
+    inherited = all(os.environ.get(k) == v for k, v in env.items()) and not enabled
+    if "numpy" in sys.modules and not inherited:
         _PROBLEMS.append("numpy was loaded before pipeline.numerics: its kernels were chosen already")
     os.environ.update(env)
     _PINNED.update(env)

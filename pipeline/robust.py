@@ -277,9 +277,16 @@ def main(argv=None) -> int:
     pd.DataFrame({n: a["summary"] for n, a in arms.items()}).T.to_csv(out / "table.csv")
     fig = pareto_figure(arms, refs)
     fig.savefig(out / "pareto.png", dpi=110, metadata={"Software": None})
+    from pipeline.io import check_metrics
+
+    metrics = {}
+    for n, a in arms.items():  # a median that is not finite (most runs never reach -62) is no metric: say so
+        metrics[n] = {k: v for k, v in a["summary"].items() if not (isinstance(v, float) and not np.isfinite(v))}
+        for k in sorted(set(a["summary"]) - set(metrics[n])):
+            print(f"warning: arm {n}: {k} is {a['summary'][k]} (left out of robust.json; see table.md)", file=sys.stderr)
+    check_metrics("robust", {"robust": metrics})
     args.metrics.mkdir(parents=True, exist_ok=True)
-    (args.metrics / "robust.json").write_text(
-        json.dumps({"robust": {n: a["summary"] for n, a in arms.items()}}, indent=2) + "\n")
+    (args.metrics / "robust.json").write_text(json.dumps({"robust": metrics}, indent=2) + "\n")
     print("\n".join(lines))
     return 0
 

@@ -140,6 +140,18 @@ def test_numpy_loaded_before_the_pin_is_reported():
     assert "numpy was loaded before pipeline.numerics" in res.stdout, res.stdout
 
 
+def test_numpy_loaded_under_the_pinned_environment_is_not_reported():
+    """A sweep's worker (joblib's loky) loads numpy before the stage's code, under the environment it inherited
+    from the pinned parent: its kernels are the pinned ones, so there is nothing to warn about."""
+    code = ("import os, pipeline.numerics as n; os.environ.update(n.pin()); import subprocess, sys; "
+            "print(subprocess.run([sys.executable, '-c', 'import numpy; import pipeline.numerics as m; "
+            "print(m.check())'], capture_output=True, text=True).stdout)")
+    res = subprocess.run([PY, "-c", code], cwd=ROOT, env=_caller_env({"OPENBLAS_CORETYPE": "SandyBridge"}),
+                         capture_output=True, text=True, timeout=60)
+    assert res.returncode == 0, res.stderr
+    assert "loaded before" not in res.stdout and "SandyBridge" not in res.stdout, res.stdout
+
+
 def test_pin_overrides_the_callers_settings():
     code = ("import os, pipeline; print(' '.join(os.environ.get(k, '-') for k in ('OPENBLAS_CORETYPE', "
             "'OPENBLAS_NUM_THREADS', 'NPY_DISABLE_CPU_FEATURES', 'NPY_ENABLE_CPU_FEATURES')))")

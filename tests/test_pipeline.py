@@ -588,6 +588,12 @@ def test_help_documents_the_choices_without_dumping_the_config(stage):
     for needle in ("exp=", "variant=", "learner.", "profile=", "+sweep="):
         assert needle in res.stdout, needle
     assert not re.search(r"^\s*trials_per_update:", res.stdout, re.MULTILINE), "--help dumps the config"
+    # the experiments and their learners come from the registry, so a configured plant is listed by its YAML
+    from pipeline import experiments
+
+    for name in experiments.names():
+        assert re.search(rf"^\s+{name} \(.*learners ", res.stdout, re.MULTILINE), name
+    assert "cartpole (its own module; learners reg, unreg)" in res.stdout
 
 
 # ------------------------------------------------------------------------------------------- 8. multirun

@@ -18,6 +18,7 @@ import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields
 
+import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -357,7 +358,8 @@ def _tile(a, reps):
 
 def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike, cfg: LearnerConfig,
           root_seed: int, seed_indices: Iterable[int], nthread: int = 1, progress: bool = False,
-          position: int = 0, trial_starts: StartSampler | None = None, plant_ss=None) -> History:
+          position: int = 0, trial_starts: StartSampler | None = None,
+          plant_ss: control.StateSpace | None = None) -> History:
     """Run independent learning experiments in lockstep.
 
     Parameters
@@ -587,8 +589,6 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
 def _worker(args):
     ss = args[-4]
     if ss is not None:  # python-control's StateSpace does not pickle: its matrices travel
-        import control
-
         ss = control.ss(*ss)
     return train(*args[:-5], trial_starts=args[-5], plant_ss=ss, nthread=args[-3], progress=args[-2],
                  position=args[-1])
@@ -602,7 +602,8 @@ def _start_worker(parent: int) -> None:
 
 def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
                    cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
-                   progress: bool = False, trial_starts: StartSampler | None = None, plant_ss=None) -> History:
+                   progress: bool = False, trial_starts: StartSampler | None = None,
+                   plant_ss: control.StateSpace | None = None) -> History:
     """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
 
     The result equals a single-process :func:`train` of the same seeds, since every

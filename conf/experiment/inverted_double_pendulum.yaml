@@ -34,6 +34,13 @@ plant:
     qvel_noise: normal
     qpos_scale: 0.1
     qvel_scale: 0.1
+learners:
+  enac:                        # conf/learner/gym.yaml with the certified step and KL-bounded steps: unconstrained,
+    step_size: kl              # these steps leave a policy that survives the 100-step trials but falls after them
+    learning_rate: 0.01        # (Gymnasium mean 1043); certified (closed-loop spectral radius <= 0.99) they keep it
+    updates: 20                # 2 runs x 20 updates x 20 trials x 100 steps: about 70,000 environment steps
+    certify: true
+    rho_max: 0.99
 policy:
   degrees: [7, 7, 7]           # the LQG's parts are of order 6: degree 7 imitates them exactly
   sigma: 0.05                  # exploration on u (ctrlrange +-1)

@@ -210,7 +210,7 @@ class Experiment:
         """The plant's linearisation where ``learner`` certifies its steps, else None."""
         if not learner.certify:
             return None
-        from zpolicy.analysis import linearise_plant
+        from zpolicy.analysis_linear import linearise_plant  # imported by every stage already (zpolicy.certify)
 
         return linearise_plant(self.plant)
 

@@ -10,10 +10,9 @@ template: |
   it composes conf/ and writes only into its own timestamped directory under outputs/.
 
   == Choosing what to run ==
-    exp=<name>                 the experiment (default cartpole): cartpole, robot, or one of the
-                               configured experiments ${configured} (conf/experiment/<name>.yaml alone)
-    variant=<name>             the learner of <exp>.learners the train stage trains (default: the first;
-                               cartpole: reg, unreg; robot: enac, no_line_search)
+    exp=<name>                 the experiment (default cartpole), one of conf/config.yaml's registry:
+                               ${zpolicy_experiments:}
+    variant=<name>             the learner of <exp>.learners the train stage trains (default: the first)
     profile=full|smoke         the paper's sizes, or a small fast version (CI)
     in_dir=DIR out_dir=DIR     read inputs from / write into DIR (hand runs: nothing is read unless
                                in_dir is set; imitate and train then demonstrate and imitate in-process)

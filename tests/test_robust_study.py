@@ -1,0 +1,44 @@
+"""pipeline.robust (make robust): its findings are computed from the numbers, and bad arms are one line."""
+
+import subprocess
+import sys
+
+import pytest
+
+from pipeline.app import ROOT
+from pipeline.robust import GOALS, markdown, sentences
+
+
+def _arm(mean, all66, roa, fail, trials, collapsed, runs=10):
+    return {"summary": {"reward_final_mean": mean, "reward_final_ci": [mean - 1, mean + 1], "runs_all_66": all66,
+                        "runs": runs, "roa_fraction_median": roa, "perturbation_5pct_failure_median": fail,
+                        "perturbation_5pct_return_median": -60.0, "destabilising_change_median": 0.3,
+                        "trials_to_62_median": trials, "runs_reaching_62": runs, "collapsed": collapsed}}
+
+
+def test_sentences_count_the_axes_an_arm_beats_the_paper_on():
+    arms = {"paper": _arm(-51.7, 17, 0.46, 0.355, 2102, 0, runs=20),
+            "better": _arm(-50.0, 10, 0.9, 0.05, 900, 0),
+            "worse": _arm(-80.0, 5, 0.40, 0.5, 3000, 2)}
+    lines = sentences(arms, GOALS)
+    assert lines[0].startswith("- `paper`: final return -51.7 [-52.7, -50.7], 17/20 runs solve all 66 starts")
+    better = next(s for s in lines if s.startswith("- `better` against"))
+    assert "better on 5 of 6 axes" in better and "collapsed" not in better  # equal collapses is not better
+    assert "better on 0 of 6 axes" in next(s for s in lines if s.startswith("- `worse` against"))
+    text = markdown(arms, {"lqr": {"reward_final": -49.0, "roa_fraction": 0.26, "perturbation_5pct_failure": 0.32,
+                                   "perturbation_5pct_return": -52.0}}, lines, {n: f"dir/{n}" for n in arms})
+    assert "| better | 10 | -50.0 [-51.0, -49.0] | 10/10 | 90.0 % | 5.0 % |" in text
+    assert "| lqr | -49.0 | 26.0 % | 32.0 % | -52.0 |" in text
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--arm", "paper"], "--arm must be NAME=DIR"),
+    ([], "name at least one --arm"),
+    (["--arm", "x=no/such/dir"], "no/such/dir holds no history.npz and summary.json"),
+])
+def test_a_bad_arm_is_one_line(args, message, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "pipeline.robust", *args, "--out", str(tmp_path / "out"),
+                          "--metrics", str(tmp_path / "m")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode in (1, 2) and message in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not (tmp_path / "out").exists() and not (tmp_path / "m").exists()
