@@ -77,19 +77,32 @@ def best_section(root) -> list:
     return out
 
 
-def robust_section(root) -> list:
-    """The robust-learning study (``make robust``): its findings, computed from ``robust/study.json``."""
+def robust_section(root, unregularised: dict) -> list:
+    """The robust-learning study (``make robust``): its findings, computed from ``robust/study.json``;
+    ``unregularised`` holds the paper's unregularised learner's ``runs`` and ``runs_collapsed`` (for the alpha = 0
+    arms)."""
     path = root / "robust" / "study.json"
     if not path.exists():
         return ["Not run yet (`make robust`).", ""]
     from pipeline.robust import GOALS, sentences
+    from pipeline.stats import wilson
 
     study = json.loads(path.read_text())
+    runs = unregularised["runs"]
+    collapse = []
+    for name, arm in study["arms"].items():
+        s = arm["summary"]
+        if arm["learner"]["alpha"] == 0 and arm["learner"].get("certify"):
+            a, b = wilson(s["collapsed"], s["runs"]), wilson(unregularised["runs_collapsed"], runs)
+            collapse.append(f"- Does the certified step replace the regulariser? `{name}` (alpha = 0): "
+                            f"{s['collapsed']}/{s['runs']} runs collapsed (Wilson 95% {a['ci_low']:.2f}-{a['ci_high']:.2f}), "
+                            f"against {unregularised['runs_collapsed']}/{runs} of the paper's unregularised learner "
+                            f"({b['ci_low']:.2f}-{b['ci_high']:.2f}).")
     return (["Learners that use the control analysis while they learn (issue 22): the certified step (each step "
              "halved until the new policy's linearised closed loop has spectral radius <= rho_max), trials from the "
              "66-start box, trials on plants with perturbed pole length and masses, and their combination; every "
              "run's final policy measured on every axis (`pipeline/robust.py`).", ""]
-            + sentences(study["arms"], GOALS)
+            + sentences(study["arms"], GOALS) + collapse
             + ["", "![return against robustness](studies/robust/pareto.png)", "",
                "Every arm and the references: [studies/robust/table.md](studies/robust/table.md).", ""])
 
@@ -462,7 +475,8 @@ def build(inputs: Folder, params: dict) -> str:
     out += ["### Control analysis of the configured plants", ""] + models_section(inputs.metrics("models"))
     out += ["## Studies", ""] + studies_section(inputs.root / "studies")
     out += ["## Beyond the paper's settings", ""] + best_section(inputs.root / "studies")
-    out += ["## Learning that keeps the controller robust", ""] + robust_section(inputs.root / "studies")
+    out += ["## Learning that keeps the controller robust", ""] + robust_section(
+        inputs.root / "studies", {"runs": cp["runs"], "runs_collapsed": unreg["runs_collapsed"]})
     out += ["## Wall times", "", "Wall times are not part of the report (it reproduces byte for byte): each stage "
             "logs its own, and `make timings` tabulates the last run's from `logs/timings/`.", ""]
     out += ["## Parameters (params.yaml)", "", "```yaml", yaml.safe_dump(params, sort_keys=False).strip(), "```",

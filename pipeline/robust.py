@@ -193,7 +193,26 @@ def sentences(arms: dict, goals: dict) -> list[str]:
             better = [k for k, want in goals.items() if _better(s, paper, k, want)]
             out.append(f"- `{name}` against `paper`: better on {len(better)} of {len(goals)} axes"
                        f"{' (' + ', '.join(better) + ')' if better else ''}.")
+    if "best" in arms:
+        out.append(goal_sentence(arms["best"]["summary"]))
     return out
+
+
+# issue 22's goals for the committed 20-run setting (arm "best"): key -> (bound, "min" (at least) or "max" (at most))
+TARGETS = {"reward_final_mean": (-51.7, "min"), "runs_all_66": (20, "min"), "roa_fraction_median": (0.90, "min"),
+           "perturbation_5pct_failure_median": (0.05, "max"), "trials_to_62_median": (1000, "max")}
+
+
+def goal_sentence(s: dict) -> str:
+    """Which of the goals (:data:`TARGETS`) the arm meets, and how far it is from the others."""
+    met, missed = [], []
+    for key, (bound, kind) in TARGETS.items():
+        value = s[key]
+        ok = value >= bound if kind == "min" else value <= bound
+        (met if ok else missed).append(f"{key} {value:.4g} ({'>=' if kind == 'min' else '<='} {bound:g}"
+                                       + ("" if ok else f", {abs(value - bound):.3g} short") + ")")
+    return (f"- Goals (issue 22) for `best`: met {len(met)} of {len(TARGETS)}"
+            + (f": {'; '.join(met)}" if met else "") + (f". Missed: {'; '.join(missed)}." if missed else "."))
 
 
 def _better(s: dict, paper: dict, key: str, want: str) -> bool:

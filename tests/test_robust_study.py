@@ -42,3 +42,13 @@ def test_a_bad_arm_is_one_line(args, message, tmp_path):
     assert res.returncode in (1, 2) and message in res.stderr, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "m").exists()
+
+
+def test_the_goal_sentence_gives_the_distance_to_each_missed_goal():
+    from pipeline.robust import goal_sentence
+
+    s = _arm(-60.0, 20, 0.95, 0.04, 1200, 0, runs=20)["summary"]
+    text = goal_sentence(s)
+    assert text.startswith("- Goals (issue 22) for `best`: met 3 of 5")
+    assert "reward_final_mean -60 (>= -51.7, 8.3 short)" in text and "trials_to_62_median 1200 (<= 1000, 200 short)" in text
+    assert "runs_all_66 20 (>= 20)" in text
