@@ -57,7 +57,7 @@ clean:
 	rm -rf $(VENV) $(VENV)-tools outputs multirun logs
 
 STUDIES ?= trials sigma degree estimator step regulariser
-studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores) and rewrite reports/studies/ (commit it)
+studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `make robust`) and rewrite reports/studies/ (commit it)
 	@failed=""; for s in $(STUDIES); do \
 	  echo "== study $$s"; \
 	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
@@ -74,6 +74,7 @@ studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores) and re
 	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies best --beside data/cartpole/train; \
 	[ $$? -le 3 ] || exit 1; \
 	if [ -n "$$failed" ]; then echo "studies with a failed job (see their tables):$$failed"; exit 1; fi
+	$(MAKE) robust
 
 robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 30 min on 2 cores): reports/studies/robust/, reports/metrics/robust.json
 	$(BIN)/dvc repro train@cartpole-reg references analyse

@@ -42,6 +42,15 @@ cartpole:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: false
+      rho_max: 1.0
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: point
+      perturb: 0.0
     unreg:
       trials_per_update: 29
       updates: 3
@@ -62,6 +71,15 @@ cartpole:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: false
+      rho_max: 1.0
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: point
+      perturb: 0.0
   demo:
     start:
     - 0.5
@@ -189,6 +207,15 @@ robot:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: false
+      rho_max: 1.0
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: point
+      perturb: 0.0
     no_line_search:
       trials_per_update: 14
       updates: 2
@@ -209,6 +236,15 @@ robot:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: false
+      rho_max: 1.0
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: point
+      perturb: 0.0
   demo:
     cruise_speed: 0.45
     creep_speed: 0.1
@@ -239,6 +275,11 @@ robot:
         capture_gap: 0.005
         capture_speed: 0.1
         capture_steps: 10
+configured:
+  inverted_pendulum:
+    kind: configured
+  inverted_double_pendulum:
+    kind: configured
 inverted_pendulum:
   learners:
     enac:
@@ -261,6 +302,15 @@ inverted_pendulum:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: false
+      rho_max: 1.0
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: distribution
+      perturb: 0.0
   plant:
     model: gymnasium:envs/mujoco/assets/inverted_pendulum.xml
     actuator: slide
@@ -325,7 +375,6 @@ inverted_pendulum:
     - 0.1
     - 0.0
     - 0.0
-    trial_starts: distribution
   gym:
     env_id: InvertedPendulum-v5
     inputs:
@@ -357,8 +406,8 @@ inverted_double_pendulum:
       alpha: 0.01
       regulariser: paper
       step_rule: fixed
-      learning_rate: 1.0e-05
-      step_size: fixed
+      learning_rate: 0.01
+      step_size: kl
       max_step: 0.0
       guard: 'off'
       guard_margin: 0.0
@@ -368,6 +417,15 @@ inverted_double_pendulum:
       - 1.0
       - 2.0
       line_search_trials: 4
+      certify: true
+      rho_max: 0.99
+      disk_min: 0.0
+      certify_halvings: 8
+      certify_perturbation: 0.0
+      certify_draws: 64
+      certify_unstable: 0.0
+      trial_starts: distribution
+      perturb: 0.0
   plant:
     model: gymnasium:envs/mujoco/assets/inverted_double_pendulum.xml
     actuator: slide
@@ -468,7 +526,6 @@ inverted_double_pendulum:
     - 0.0
     - 0.0
     - 0.0
-    trial_starts: distribution
   gym:
     env_id: InvertedDoublePendulum-v5
     inputs:
@@ -500,7 +557,4 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
-configured:
-- inverted_pendulum
-- inverted_double_pendulum
 policy_file: null
