@@ -83,7 +83,8 @@ robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 30 mi
 	  hydra.sweep.dir=multirun/robust/best workers=2 progress=false resume=true
 	$(BIN)/python -m pipeline.train -m +arm=robust-certify_alpha0 variant=reg cartpole.train.runs=20 \
 	  hydra.sweep.dir=multirun/robust/certify_alpha0 workers=2 progress=false resume=true
-	$(BIN)/python -m pipeline.robust --arm paper=data/cartpole/train/reg \
+	$(BIN)/python -m pipeline.robust --data data/cartpole --references reports/metrics/references.json \
+	  --out reports/studies --metrics reports/metrics --arm paper=data/cartpole/train/reg \
 	  --arm certify=multirun/robust/arms/0 --arm certify_alpha0=multirun/robust/arms/1 \
 	  --arm starts=multirun/robust/arms/2 --arm perturb=multirun/robust/arms/3 \
 	  --arm sampled=multirun/robust/arms/4 --arm best_10=multirun/robust/arms/5 --arm best=multirun/robust/best/0 \

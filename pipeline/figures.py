@@ -39,7 +39,8 @@ def fig3(frame, learners: dict, anchor: float, imitation: float, horizon: int, t
     ax.set_xlabel("parameter update")
     ax.set_ylabel("reward (noise-free episode, eq. 67)")
     ax.set_ylim(-horizon * 1.02, 0)
-    ax.set_title(f"Cart-pole: {trials_per_update} trials per update, mean +- std (light), 95% CI of the mean (dark)")
+    ax.set_title(f"Cart-pole: {trials_per_update} trials per update\nmean +- std (light), 95% CI of the mean (dark)",
+                 fontsize=10)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     return fig

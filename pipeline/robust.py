@@ -253,12 +253,13 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--arm", action="append", default=[], metavar="NAME=DIR",
                         help="an arm: a folder with history.npz and summary.json (a training's out_dir or sweep job)")
-    parser.add_argument("--data", type=Path, default=Path("data/cartpole"),
+    # the folders come from the caller (make robust), as a stage's come from dvc.yaml
+    parser.add_argument("--data", type=Path, required=True,
                         help="the cart-pole stage outputs (initial.json, anchor.json)")
-    parser.add_argument("--references", type=Path, default=Path("reports/metrics/references.json"),
+    parser.add_argument("--references", type=Path, required=True,
                         help="the references stage's metrics (its best static gain)")
-    parser.add_argument("--out", type=Path, default=Path("reports/studies"), help="root of the study folders")
-    parser.add_argument("--metrics", type=Path, default=Path("reports/metrics"), help="folder of robust.json")
+    parser.add_argument("--out", type=Path, required=True, help="root of the study folders")
+    parser.add_argument("--metrics", type=Path, required=True, help="folder of robust.json")
     args = parser.parse_args(argv)
     arm_dirs = {}
     for spec in args.arm:

@@ -13,8 +13,6 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "own_plant.py"
 README = ROOT / "README.md"
@@ -52,8 +50,7 @@ def test_the_example_runs_and_prints_what_the_readme_shows():
 
 def test_the_readme_shows_the_example_as_it_is():
     section = readme_section()
-    if section is None:
-        pytest.skip(f"README.md has no heading {HEADING!r} yet (the section is pasted in by hand)")
+    assert section is not None, f"README.md has no heading {HEADING!r}: the example it shows is gone"
     code = fenced_blocks(section, "python")
     assert code, f"no ```python block under {HEADING!r}"
     assert code[0] == EXAMPLE.read_text(), f"the first ```python block under {HEADING!r} differs from {EXAMPLE}"

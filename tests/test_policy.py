@@ -211,7 +211,7 @@ def test_to_dlti_impulse_response_equals_filtered_impulse(degree, rng):
 
 @pytest.mark.parametrize("degree", [1, 2, 3, 6])
 def test_to_tf_poles_and_dcgain(degree, rng):
-    control = pytest.importorskip("control")
+    import control  # a dependency of the library (python-control): missing is a failure, not a skip
     b, a, poles = stable_ba(rng, degree)
     policy = ZPolicy(ba_to_theta(b, a), degree)
     tf = policy.to_tf(0.01)

@@ -38,7 +38,9 @@ def test_sentences_count_the_axes_an_arm_beats_the_paper_on():
 ])
 def test_a_bad_arm_is_one_line(args, message, tmp_path):
     res = subprocess.run([sys.executable, "-m", "pipeline.robust", *args, "--out", str(tmp_path / "out"),
-                          "--metrics", str(tmp_path / "m")], cwd=ROOT, capture_output=True, text=True, timeout=120)
+                          "--metrics", str(tmp_path / "m"), "--data", str(ROOT / "data" / "cartpole"),
+                          "--references", str(tmp_path / "references.json")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert res.returncode in (1, 2) and message in res.stderr, res.stderr
     assert len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not (tmp_path / "out").exists() and not (tmp_path / "m").exists()
