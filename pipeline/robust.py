@@ -140,12 +140,9 @@ def references(exp, data: Path, refs: Path) -> dict:
 
 def pareto_figure(arms: dict, refs: dict):
     """Return against region of attraction, marker area by the 5% perturbation failure share."""
-    import matplotlib
+    from pipeline.figures import pyplot
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7.5, 5.0), layout="constrained")
+    fig, ax = pyplot().subplots(figsize=(7.5, 5.0), layout="constrained")
 
     def size(failure):
         return 30 + 600 * failure
