@@ -706,9 +706,7 @@ stages:
       - reports/metrics/references.json
       - reports/metrics/gym.json
       - reports/metrics/models.json
-      - reports/media/cartpole_reg.gif
-      - reports/media/cartpole_unreg.gif
-      - reports/media/robot.gif
+      - reports/media              # every experiment's clips (stages media_*), each named in the report
       - reports/figures/analysis_spectral_radius.png
       - reports/figures/analysis_poles.png
       - reports/figures/analysis_bode.png
@@ -1005,6 +1003,55 @@ stages:
         - ${key}.imitate.horizon
       outs:
         - data/gym/${key}
+
+  media_model:   # a clip: the imitation beside the deployed learned run (the best final evaluation, as score deploys)
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.media ${app} exp=${key} in_dir=data/${key} out_dir=reports
+      deps:
+        - data/${key}/initial.json
+        - data/${key}/train
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/media.py
+        - pipeline/metrics.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/render.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.learners
+        - ${key}.train.start
+        - ${key}.media
+      outs:
+        - reports/media/${key}.gif:
+            cache: false
 
   gym_metrics:   # every configured experiment's Gymnasium score and control analysis in metrics files, its deployed policy beside them
     cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data out_dir=reports

@@ -395,6 +395,17 @@ inverted_pendulum:
         high: 0.2
         count: 11
       horizon: 500
+  media:
+    seconds: 5.0
+    camera: null
+    view:
+      lookat:
+      - 0.0
+      - 0.0
+      - 0.3
+      distance: 2.0
+      azimuth: 90.0
+      elevation: -10.0
 inverted_double_pendulum:
   learners:
     enac:
@@ -547,6 +558,17 @@ inverted_double_pendulum:
         high: 0.2
         count: 11
       horizon: 500
+  media:
+    seconds: 5.0
+    camera: null
+    view:
+      lookat:
+      - 0.0
+      - 0.0
+      - 0.6
+      distance: 3.0
+      azimuth: 90.0
+      elevation: -10.0
 profile: full
 seed: 0
 workers: 2

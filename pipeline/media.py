@@ -1,13 +1,15 @@
 """Stage `media`: short clips of the learned controllers for the README and the report (``media/``).
 
-Cart-pole (``exp=cartpole``, ``in_dir=data/cartpole``): from the training start, the imitation (left)
-beside the best regularised run's final policy (right), ``cartpole_reg.gif``; and the unregularised
-run that ends worst, ``cartpole_unreg.gif``. Robot (``exp=robot``): the imitation (left) beside the
-final policy of the seed whose training ended best (right), ``robot.gif``. Every clip is one
-noise-free episode per panel (:func:`zpolicy.render.render_episode`), ``HORIZON_S`` seconds (per
-experiment) at
-``FPS`` frames per second, ``PANEL`` pixels per panel: small enough (well under 1 MB) to commit.
-Rendering and GIF encoding are deterministic, so the same policies give the same bytes.
+Each experiment names its clips (``Experiment.clips``: clip stem -> panels side by side): the
+cart-pole's imitation beside the best regularised run's final policy (``cartpole_reg.gif``) and
+the unregularised run that ends worst (``cartpole_unreg.gif``); the robot's imitation beside the
+seed whose training ended best (``robot.gif``); a configured experiment's imitation beside its
+deployed run (``<experiment>.gif``, the run with the best final evaluation, as stage ``score``
+deploys). Every panel is one noise-free episode from the training start
+(:func:`zpolicy.render.render_episode`), ``Experiment.clip_seconds`` long, ``FPS`` frames per
+simulated second, ``PANEL`` pixels, captioned with the policy, its return and the time
+(:func:`zpolicy.render.caption`). Rendering, captions and GIF encoding are deterministic, so the
+same policies give the same bytes.
 """
 
 from __future__ import annotations
@@ -17,16 +19,14 @@ import logging
 import numpy as np
 
 from pipeline import app
-from zpolicy.render import gif_bytes, render_episode
+from zpolicy.render import caption, gif_bytes, render_episode
 
-HORIZON_S = {"cartpole": 4.0, "robot": 7.0}  # simulated seconds per clip (the imitated robot captures after 6.2 s)
-FPS = 10              # frames per simulated second (the cart-pole runs at 50 Hz, the robot at 30 Hz)
-PANEL = (160, 120)    # width, height of each panel, pixels
+FPS = 10              # frames per simulated second (one per control step where 10 does not divide the control rate)
+PANEL = (320, 240)    # width, height of each panel, pixels
 
 
 def outputs(experiment) -> tuple:
-    return {"cartpole": ("media/cartpole_reg.gif", "media/cartpole_unreg.gif"),
-            "robot": ("media/robot.gif",)}.get(experiment.name, ())
+    return experiment.media_outputs()
 
 
 log = logging.getLogger(__name__)
@@ -45,16 +45,31 @@ def frame_rate(exp) -> float:
     return FPS if rate % FPS == 0 else rate
 
 
-def clip(exp, *thetas) -> tuple[np.ndarray, list]:
-    """Rendered panels of each theta from the training start, side by side, and each episode's outcome."""
-    steps = int(round(HORIZON_S[exp.name] / exp.plant.control_period))
-    panels, outcomes = [], []
-    for theta in thetas:
-        frames, episode = render_episode(exp.plant, exp.controller, theta, exp.start, steps, width=PANEL[0],
-                                         height=PANEL[1], fps=frame_rate(exp))
-        panels.append(frames)
-        outcomes.append(exp.episode_outcome(episode))
-    return side_by_side(*panels), outcomes
+def panel(exp, label: str, theta) -> tuple[np.ndarray, dict]:
+    """One captioned panel: ``theta``'s noise-free episode from the training start, and its outcome."""
+    import mujoco
+
+    fps = frame_rate(exp)
+    steps = int(round(exp.clip_seconds / exp.plant.control_period))
+    camera = exp.clip_camera  # a name, a placed free camera, or None: MuJoCo's free camera
+    if isinstance(camera, str) and mujoco.mj_name2id(exp.plant.model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+        camera = None
+    frames, episode = render_episode(exp.plant, exp.controller, theta, exp.start, steps, width=PANEL[0],
+                                     height=PANEL[1], fps=fps, camera=-1 if camera is None else camera)
+    outcome = exp.episode_outcome(episode)
+    texts = [f"{label}\nreturn {outcome['return']:.0f}, t = {i / fps:.1f} s" for i in range(frames.shape[0])]
+    return caption(frames, texts), outcome
+
+
+def pick(exp, spec: str, imitation, inputs) -> tuple[str, np.ndarray]:
+    """``(caption label, theta)`` of one panel spec: "imitation", "best:<learner>" or "worst:<learner>"."""
+    if spec == "imitation":
+        return "imitation", imitation
+    kind, _, learner = spec.partition(":")  # checked against the learners by Experiment.parse
+    h = inputs.npz(exp.history_file(learner))
+    score = h[exp.clip_rank][:, -1]
+    run = int(np.argmax(score) if kind == "best" else np.argmin(score))
+    return f"{learner}: {kind} of {score.size} runs (run {run})", h["theta"][run, -1]
 
 
 @app.stage("media", outputs)
@@ -63,20 +78,12 @@ def main(run: app.Run) -> None:
     exp = run.experiment
     inputs = run.require_inputs("initial.json and the learners' histories")
     imitation = exp.check_initial(inputs.json("initial.json"))
-    clips = {}
-    if exp.name == "cartpole":
-        reg, unreg = (inputs.npz(f"train/{v}/history.npz") for v in ("reg", "unreg"))
-        best = int(np.argmax(reg["eval_reward"][:, -1]))
-        worst = int(np.argmin(unreg["eval_reward"][:, -1]))
-        clips["media/cartpole_reg.gif"] = clip(exp, imitation, reg["theta"][best, -1])
-        clips["media/cartpole_unreg.gif"] = clip(exp, unreg["theta"][worst, -1])
-    elif exp.name == "robot":
-        variant, _ = exp.learner(run.config.variant)
-        h = inputs.npz(f"train/{variant}/history.npz")
-        best = int(np.argmax(h["trial_reward"][:, -1]))
-        clips["media/robot.gif"] = clip(exp, imitation, h["theta"][best, -1])
-    for name, (frames, outcomes) in clips.items():
-        run.out.write_bytes(name, gif_bytes(frames, frame_rate(exp)))
+    fps = frame_rate(exp)
+    for stem, specs in exp.clips.items():
+        panels, outcomes = zip(*(panel(exp, *pick(exp, spec, imitation, inputs)) for spec in specs))
+        frames = side_by_side(*panels)
+        name = f"media/{stem}.gif"
+        run.out.write_bytes(name, gif_bytes(frames, fps))
         log.info("%s: %d frames, outcomes %s", name, frames.shape[0],
                  "; ".join(f"{o['outcome']} (return {o['return']:.0f})" for o in outcomes))
 

@@ -354,6 +354,26 @@ def models_section(models: dict) -> list:
     return out + [""]
 
 
+def clips_section(root, configured: list) -> list:
+    """The clips of stage ``media``: the paper's plants', then each configured experiment's ``media/<name>.gif``."""
+    missing = [f"media/{n}.gif" for n in configured if not (root / "media" / f"{n}.gif").exists()]
+    if missing:
+        raise FileNotFoundError(f"{root / missing[0]} is missing; run `dvc repro media_model`")
+    out = ["![cart-pole: imitation, best regularised run](media/cartpole_reg.gif) "
+           "![cart-pole: worst unregularised run](media/cartpole_unreg.gif) "
+           "![robot: imitation, optimised](media/robot.gif)", "",
+           "From the training start, noise-free (stage `media`), each panel captioned with its policy, its return "
+           "over the clip and the time: the cart-pole's imitation (left) beside the best regularised run's final "
+           "policy (right); the unregularised run that ends worst; the robot's imitation (left) beside the "
+           "optimised interception of its best seed (right). `python -m pipeline.play` renders any other policy.", ""]
+    if configured:
+        out += [" ".join(f"![{n}: imitation, deployed run](media/{n}.gif)" for n in configured), "",
+                "The configured experiments (" + ", ".join(f"`{n}`" for n in configured) + "), the same way: the "
+                "imitation (left) beside the deployed learned run (right, the one scored in Gymnasium), from "
+                "`train.start`, seen by the camera of `<experiment>.media`.", ""]
+    return out
+
+
 def build(inputs: Folder, params: dict) -> str:
     cp = inputs.metrics("cartpole")
     rb = inputs.metrics("robot")
@@ -448,14 +468,7 @@ def build(inputs: Folder, params: dict) -> str:
             "eNAC is in effect unregularised, as the paper's rule intends for a well-conditioned F."]
     out += ["", "## Statistics", ""] + statistics_section(cp, rb)
     out += ["## References for the learned reward", ""] + references_section(inputs.metrics("references"))
-    out += ["## Clips", "",
-            "![cart-pole: imitation, best regularised run](media/cartpole_reg.gif) "
-            "![cart-pole: worst unregularised run](media/cartpole_unreg.gif) "
-            "![robot: imitation, optimised](media/robot.gif)", "",
-            "From the training start, noise-free (stage `media`): the cart-pole's imitation (left) beside the best "
-            "regularised run's final policy (right); the unregularised run that ends worst; the robot's imitation "
-            "(left) beside the optimised interception of its best seed (right). `python -m pipeline.play` renders "
-            "any other policy.", ""]
+    out += ["## Clips", ""] + clips_section(inputs.root, list(inputs.metrics("models")))
     out += ["## Figures", "",
             "![Figure 3](figures/fig3.png)", "",
             "Figure 3: evaluation reward against parameter update, mean +- std over the runs (light band, the paper's), "

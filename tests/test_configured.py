@@ -32,6 +32,8 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     ("inverted_pendulum.train.start=[0,0.1]", ["inverted_pendulum.train.start", "full state of 4 values"]),
     ("inverted_pendulum.demo.kind=mpc", ["inverted_pendulum.demo.kind", "pd, lqr, lqg"]),
     ("inverted_pendulum.gym.inputs=[obs:0,sin:1]", ["inverted_pendulum.gym.inputs", "atan2"]),
+    ("inverted_pendulum.media.camera=track", ["inverted_pendulum.media.camera", "a camera of the model", "'track'"]),
+    ("inverted_pendulum.media.view.distance=0", ["inverted_pendulum.media.view.distance", "> 0"]),
 ])
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"], tmp_path)

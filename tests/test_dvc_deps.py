@@ -217,7 +217,8 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
-    new = {f"{g}@pendulum_copy" for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "score")}
+    new = {f"{g}@pendulum_copy"
+           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "score", "media_model")}
     assert dvc_status(repo) == new | {"gym_metrics"}
     _run([str(BIN / "dvc"), "repro"], repo)
     assert dvc_status(repo) == set()
@@ -225,3 +226,5 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     assert score == {"env_id": None, "experiment": "pendulum_copy", "scored": False}  # not scored, recorded
     gym = json.loads((repo / "reports/metrics/gym.json").read_text())["gym"]
     assert sorted(gym) == ["InvertedDoublePendulum-v5", "InvertedPendulum-v5"]
+    assert (repo / "reports/media/pendulum_copy.gif").stat().st_size > 0  # its clip, named in the report
+    assert "(media/pendulum_copy.gif)" in (repo / "reports/REPORT.md").read_text()

@@ -15,6 +15,7 @@ import io
 import math
 import os
 from pathlib import Path
+from typing import Sequence
 
 import mujoco
 import numpy as np
@@ -25,7 +26,7 @@ from .controllers import SumController
 from .plants.base import MujocoPlant
 from .rollout import Episodes, evaluate
 
-__all__ = ["use_headless_gl", "render_episode", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
+__all__ = ["use_headless_gl", "render_episode", "caption", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
 
 # GIF delays are whole hundredths of a second, and viewers slow any delay below 2/100 s down to 1/10 s.
 GIF_MAX_FPS = 50.0
@@ -90,8 +91,9 @@ def render_episode(plant: MujocoPlant, controller: SumController, theta: ArrayLi
     fps : float, optional
         Frames per second of simulated time; None: one frame per control step. It must divide
         the control rate 1 / ``plant.control_period``.
-    camera : str or int
-        A camera of the model (name or id); -1 is MuJoCo's free camera.
+    camera : str, int or mujoco.MjvCamera
+        A camera of the model (name or id); -1 is MuJoCo's free camera framing the whole model; or
+        a free camera placed by the caller (``lookat``, ``distance``, ``azimuth``, ``elevation``).
 
     Returns
     -------
@@ -118,8 +120,11 @@ def render_episode(plant: MujocoPlant, controller: SumController, theta: ArrayLi
         if mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
             names = [model.camera(i).name for i in range(model.ncam)]
             raise ValueError(f"camera {camera!r} is not a camera of the model (it has {names or 'none'})")
+    elif isinstance(camera, mujoco.MjvCamera):
+        pass
     elif isinstance(camera, bool) or not isinstance(camera, (int, np.integer)) or not -1 <= camera < model.ncam:
-        raise ValueError(f"camera must be a camera name or an id in [-1, {model.ncam - 1}], got {camera!r}")
+        raise ValueError(f"camera must be a camera name, an id in [-1, {model.ncam - 1}] or a mujoco.MjvCamera, "
+                         f"got {camera!r}")
     stride = _frame_stride(plant.control_period, fps)
     theta = np.asarray(theta, dtype=float)
     if theta.shape != (controller.n_params,):
@@ -150,6 +155,46 @@ def render_episode(plant: MujocoPlant, controller: SumController, theta: ArrayLi
     finally:
         renderer.close()
     return frames, episode
+
+
+def caption(frames: ArrayLike, texts: Sequence[str], size: int | None = None) -> np.ndarray:
+    """``frames`` with ``texts[i]`` written into the top-left corner of frame i.
+
+    Parameters
+    ----------
+    frames : array_like of uint8, shape (T, H, W, 3)
+    texts : sequence of str, length T
+        One text per frame; lines separated by ``"\\n"``.
+    size : int, optional
+        Font height in pixels; default ``max(10, H // 16)``.
+
+    Returns
+    -------
+    ndarray of uint8, shape (T, H, W, 3)
+        A copy: white text outlined in black (readable on any background), in Pillow's built-in
+        font, so the same frames and texts always give the same pixels.
+
+    Raises
+    ------
+    ValueError
+        If ``frames`` is not (T, H, W, 3) uint8 or ``texts`` has not T entries.
+    """
+    from PIL import Image, ImageDraw, ImageFont
+
+    frames = _check_frames(frames)
+    if isinstance(texts, str) or len(texts) != frames.shape[0]:
+        raise ValueError(f"texts must hold one string per frame ({frames.shape[0]}), got "
+                         f"{'a string' if isinstance(texts, str) else len(texts)}")
+    size = max(10, frames.shape[1] // 16) if size is None else int(size)
+    font = ImageFont.load_default(size=size)
+    out = np.empty_like(frames)
+    margin = max(2, size // 3)
+    for i, (frame, text) in enumerate(zip(frames, texts)):
+        image = Image.fromarray(frame, "RGB")
+        ImageDraw.Draw(image).text((margin, margin), str(text), font=font, fill=(255, 255, 255),
+                                   stroke_width=max(1, size // 10), stroke_fill=(0, 0, 0), spacing=size // 4)
+        out[i] = np.asarray(image)
+    return out
 
 
 def _check_frames(frames) -> np.ndarray:

@@ -54,3 +54,7 @@ analyse:                       # stage analyse_model: poles and margins on the l
     first: {coordinate: 0, low: -0.5, high: 0.5, count: 11}      # cart position, m
     second: {coordinate: 1, low: -0.2, high: 0.2, count: 11}     # (first) hinge angle, rad
     horizon: 500
+media:                         # stage media: media/inverted_pendulum.gif, the imitation beside the deployed run
+  seconds: 5.0                 # simulated, noise-free from train.start
+  camera: null                 # the model has no camera: a free camera placed by view
+  view: {lookat: [0.0, 0.0, 0.3], distance: 2.0, azimuth: 90.0, elevation: -10.0}   # side on, slightly from above

@@ -39,6 +39,17 @@ class Experiment:
     linearised: bool = False  # the plant has a linearisation (zpolicy.analysis.linearise_plant): certify works
     has_start_distribution: bool = False  # start_distribution() exists: trial_starts "distribution" works
     perturbable: tuple = ()  # the plant's perturbable physical parameters: perturb > 0 works
+    # stage media: clip stem -> its panels side by side, each "imitation", "best:<learner>" or "worst:<learner>"
+    # (that learner's run whose last update ranks best or worst by the history field clip_rank)
+    clips: dict = {}
+    clip_seconds: float = 0.0  # simulated seconds per clip, noise-free from the training start
+    clip_rank: str = "eval_reward"
+    clip_camera: str | None = "track"  # a camera of the model; None: MuJoCo's free camera
+
+    @classmethod
+    def media_outputs(cls) -> tuple:
+        """The files stage ``media`` writes (under ``out_dir``): ``media/<clip>.gif`` per clip."""
+        return tuple(f"media/{stem}.gif" for stem in cls.clips)
 
     def __init__(self, cfg, seed: int):
         self.cfg = cfg
@@ -59,6 +70,13 @@ class Experiment:
             if learner.perturb > 0 and not cls.perturbable:
                 raise ConfigError(f"{key}.perturb: experiment {path}'s plant has no perturbable physical "
                                   "parameters (use 0)")
+        clips = cls.clips if isinstance(cls.clips, dict) else {}  # a configured experiment's come from its section
+        for stem, specs in clips.items():  # stage media's panels name learners of the section
+            for spec in specs:
+                kind, _, learner = spec.partition(":")
+                if spec != "imitation" and (kind not in ("best", "worst") or learner not in section.learners):
+                    raise ConfigError(f"{path}: clip {stem}'s panel {spec!r} must be imitation, best:<learner> or "
+                                      f"worst:<learner> with one of {path}.learners ({', '.join(section.learners)})")
         return section
 
     # ------------------------------------------------------------------ objects
@@ -89,6 +107,10 @@ class Experiment:
         if name not in learners:
             raise ConfigError(f"variant {name!r} is not one of {self.name}.learners: {', '.join(learners)}")
         return name, learners[name]
+
+    def history_file(self, learner: str) -> str:
+        """Where stage ``train`` leaves ``learner``'s history.npz, relative to the experiment's data folder."""
+        return f"train/{learner}/history.npz"
 
     # ------------------------------------------------------------------- stages
     def demonstrate(self) -> tuple[dict, dict]:

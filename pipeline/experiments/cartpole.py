@@ -146,6 +146,7 @@ class CartPoleExperiment(Experiment):
     perturbable = CartPole.perturbable
     input_names = ("e1 = -x (cart position, m)", "e2 = -angle (pole angle, rad)")
     figures = ("figures/fig3.png", "plots/fig3.csv", "metrics/cartpole.json")
+    clips, clip_seconds = {"cartpole_reg": ("imitation", "best:reg"), "cartpole_unreg": ("worst:unreg",)}, 3.5
     analysis_figures = ("figures/analysis_spectral_radius.png", "figures/analysis_poles.png",
                         "figures/analysis_bode.png", "figures/analysis_roa.png", "metrics/analysis.json")
 

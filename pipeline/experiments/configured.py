@@ -6,7 +6,8 @@ Config section ``<name>`` (schema :class:`ConfiguredConfig`): the plant
 split exactly into one z-policy per input, both designed on the plant's own linearisation),
 the imitation, the training, the control analysis (``analyse``: a region-of-attraction slice over
 two start coordinates) and, optionally, the Gymnasium environment that scores the result
-(``gym.env_id``; null: not scored). Stages: demonstrate, imitate, train, analyse_model, score.
+(``gym.env_id``; null: not scored) and its clip (``media``). Stages: demonstrate, imitate, train, analyse_model,
+score, media.
 """
 
 from __future__ import annotations
@@ -14,6 +15,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, List, Optional
 
+import mujoco
 import numpy as np
 
 from pipeline.config import Axis, ImitateConfig, PolicyConfig, finite, need
@@ -103,6 +105,40 @@ class ModelAnalyseConfig:
 
 
 @dataclass
+class ViewConfig:
+    """A free camera: it looks at ``lookat`` from ``distance``, turned by ``azimuth`` and ``elevation`` (degrees)."""
+
+    lookat: List[float]
+    distance: float
+    azimuth: float
+    elevation: float
+
+    def __post_init__(self):
+        need(len(self.lookat) == 3 and finite(*self.lookat), "lookat", "three finite coordinates", self.lookat)
+        need(finite(self.distance) and self.distance > 0, "distance", "finite and > 0", self.distance)
+        need(finite(self.azimuth, self.elevation), "azimuth", "finite (and elevation too)", [self.azimuth, self.elevation])
+
+    def camera(self):
+        cam = mujoco.MjvCamera()
+        cam.type = mujoco.mjtCamera.mjCAMERA_FREE
+        cam.lookat[:] = self.lookat
+        cam.distance, cam.azimuth, cam.elevation = self.distance, self.azimuth, self.elevation
+        return cam
+
+
+@dataclass
+class ModelMediaConfig:
+    """The clip of stage ``media``: ``media/<experiment>.gif``, the imitation beside the deployed run."""
+
+    seconds: float             # simulated seconds, noise-free from the training start
+    camera: Optional[str]      # a camera of the model; null: the free camera of ``view``
+    view: ViewConfig           # with camera null: where the free camera stands
+
+    def __post_init__(self):
+        need(finite(self.seconds) and self.seconds > 0, "seconds", "finite and > 0", self.seconds)
+
+
+@dataclass
 class ConfiguredTrain:
     """Independent learning runs (seeds 0..runs-1) and their training start."""
 
@@ -124,6 +160,7 @@ class ConfiguredConfig:
     train: ConfiguredTrain
     gym: GymConfig
     analyse: ModelAnalyseConfig
+    media: ModelMediaConfig
 
     def __post_init__(self):
         try:  # every name the plant section uses, checked against the compiled model before any work
@@ -141,6 +178,10 @@ class ConfiguredConfig:
                     plant.check_starts(np.asarray(start, float)[None])
                 except ValueError as err:
                     raise ValueError(f"{key}: {err}") from None
+        camera = self.media.camera
+        if camera is not None and mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_CAMERA, camera) < 0:
+            names = [plant.model.camera(i).name for i in range(plant.model.ncam)]
+            need(False, "media.camera", f"a camera of the model (it has {names or 'none'}) or null", camera)
         k = len(self.plant.inputs)
         need(len(self.policy.degrees) == k, "policy.degrees", f"{k} degrees (one z-policy per input of "
              f"plant.inputs: {', '.join(self.plant.inputs)})", self.policy.degrees)
@@ -160,6 +201,27 @@ class ConfiguredExperiment(Experiment):
     linearised = True
     has_start_distribution = True
     figures = ()
+
+    @classmethod
+    def media_outputs(cls) -> tuple:
+        return (f"media/{cls.name}.gif",)
+
+    @property
+    def clips(self) -> dict:
+        """One clip, named as the experiment: the imitation beside the first learner's deployed run."""
+        return {self.name: ("imitation", f"best:{next(iter(self.cfg.learners))}")}
+
+    def history_file(self, learner: str) -> str:
+        return "train/history.npz"  # dvc.yaml's train_model trains the first learner into train/
+
+    @property
+    def clip_seconds(self) -> float:
+        return self.cfg.media.seconds
+
+    @property
+    def clip_camera(self):
+        media = self.cfg.media
+        return media.camera if media.camera is not None else media.view.camera()
 
     @property
     def input_names(self) -> tuple:

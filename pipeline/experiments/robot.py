@@ -92,6 +92,8 @@ class RobotConfig:
 class RobotExperiment(Experiment):
     name = "robot"
     input_names = ("e1 = estimated ball distance, bumper to ball surface (m)",)
+    # the imitation beside the seed whose training ended best (7 s: the imitated robot captures after 6.2 s)
+    clips, clip_seconds, clip_rank = {"robot": ("imitation", "best:enac")}, 7.0, "trial_reward"
     schema = RobotConfig
     figures = ("figures/fig4.png", "figures/fig4_time.png", "plots/fig4.csv", "figures/fig5.png", "plots/fig5.csv",
                "metrics/robot.json")

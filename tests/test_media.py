@@ -1,0 +1,103 @@
+"""Stage media's clips: captions, every experiment's panels, and a configured experiment's clip.
+
+Oracles: a caption changes only the pixels of the frame's top-left corner and writes white text
+there; the same frames and texts give the same pixels; the stage on a configured experiment
+writes ``media/<name>.gif`` of two 320 x 240 panels, one frame per control step at Gymnasium's
+25 Hz, whose panels show the same episode (imitation and the "learned" run are the same theta).
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from hydra import compose, initialize_config_dir
+from PIL import Image
+
+from pipeline import experiments, media
+from pipeline.app import CONF, ROOT, load
+from pipeline.config import ConfigError
+from pipeline.io import json_bytes, npz_bytes
+from zpolicy.render import caption
+
+PY = sys.executable
+
+
+def test_a_caption_writes_white_text_into_the_top_left_corner_only():
+    rng = np.random.default_rng(0)
+    frames = (rng.random((3, 240, 320, 3)) * 100).astype(np.uint8)  # dark noise: no white anywhere
+    texts = ["imitation\nreturn -60, t = 0.0 s", "imitation\nreturn -60, t = 0.1 s", "x"]
+    out = caption(frames, texts)
+    assert out.shape == frames.shape and out.dtype == np.uint8
+    changed = np.any(out != frames, axis=-1)
+    rows, cols = np.nonzero(changed[0])
+    assert rows.max() < 60 and cols.max() < 240  # two lines of text, top left
+    assert (out[0] == 255).all(axis=-1).sum() > 50  # white glyphs
+    assert np.any(out[0] != out[1])  # the time differs
+    assert np.array_equal(caption(frames, texts), out)  # deterministic
+    assert np.array_equal(frames, (np.random.default_rng(0).random((3, 240, 320, 3)) * 100).astype(np.uint8))
+    with pytest.raises(ValueError, match="one string per frame"):
+        caption(frames, texts[:2])
+    with pytest.raises(ValueError, match="one string per frame"):
+        caption(frames, "abc")
+
+
+def test_every_experiment_names_its_clips_as_media_outputs():
+    assert experiments.experiment_class("cartpole").media_outputs() == ("media/cartpole_reg.gif",
+                                                                       "media/cartpole_unreg.gif")
+    assert experiments.experiment_class("robot").media_outputs() == ("media/robot.gif",)
+    assert experiments.experiment_class("inverted_pendulum").media_outputs() == ("media/inverted_pendulum.gif",)
+
+
+def test_a_clip_panel_must_name_a_learner_of_the_section():
+    cls = experiments.experiment_class("cartpole")
+    bad = type("Bad", (cls,), {"clips": {"clip": ("imitation", "best:nope")}})
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name="config")
+    with pytest.raises(ConfigError, match=r"cartpole: clip clip's panel 'best:nope' must be .*\(reg, unreg\)"):
+        bad.parse(cfg.cartpole, "cartpole")
+
+
+@pytest.fixture(scope="module")
+def pendulum_inputs(tmp_path_factory):
+    """initial.json of InvertedPendulum-v5's imitation and a two-run history whose runs hold that theta."""
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        cfg = compose(config_name="config", overrides=["exp=inverted_pendulum"])
+    run, sections = load(cfg)
+    exp = experiments.get("inverted_pendulum")(sections["inverted_pendulum"], run.seed)
+    initial = exp.initial(exp.demonstrate()[0])
+    folder = tmp_path_factory.mktemp("pendulum")
+    (folder / "initial.json").write_bytes(json_bytes(initial))
+    theta = np.asarray(initial["theta"], float)
+    (folder / "train").mkdir()
+    (folder / "train" / "history.npz").write_bytes(npz_bytes({
+        "theta": np.stack([theta, theta])[:, None, :], "eval_reward": np.array([[1.0], [2.0]])}))
+    return folder
+
+
+def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    res = subprocess.run([PY, "-m", "pipeline.media", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
+                          f"out_dir={out}", "inverted_pendulum.media.seconds=0.4", f"hydra.run.dir={tmp_path / 'run'}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 0, res.stderr
+    assert sorted(p.name for p in (out / "media").iterdir()) == ["inverted_pendulum.gif"]
+    data = (out / "media" / "inverted_pendulum.gif").read_bytes()
+    assert len(data) < 1_000_000
+    gif = Image.open(io.BytesIO(data))
+    assert gif.size == (2 * media.PANEL[0], media.PANEL[1])
+    frames = []
+    for i in range(gif.n_frames):
+        gif.seek(i)
+        frames.append(np.asarray(gif.convert("RGB")))
+    assert 2 <= len(frames) <= 11  # 0.4 s at 25 Hz (Pillow merges identical frames); the pendulum stays up
+    left, right = frames[-1][:, :media.PANEL[0]], frames[-1][:, media.PANEL[0]:]
+    body = slice(70, None)  # below the captions
+    assert np.array_equal(left[body], right[body])  # the same theta: the same episode
+    assert not np.array_equal(left[:70], right[:70])  # captions differ: imitation / enac's best run (1)
+    assert "media/inverted_pendulum.gif" in res.stdout + res.stderr
