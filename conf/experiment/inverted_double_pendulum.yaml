@@ -1,7 +1,8 @@
 # Gymnasium's InvertedDoublePendulum-v5 (its unmodified MJCF, from the installed gymnasium package),
-# configured only: no Python. Three z-policies on the cart position and the two hinge angles,
-# imitating a deliberately modest LQG controller (MuJoCo's own linearisation, split exactly into
-# one degree-7 part per input); scored in Gymnasium itself.
+# configured only: no Python. Six z-policies of degree 1 (static gains) on what Gymnasium observes:
+# the cart position, the two hinge angles and their three velocities, imitating a deliberately modest
+# full-state controller (a rough LQR design rounded to one digit, which fails in 7 of Gymnasium's
+# 100 episodes); the learner makes up the difference; scored in Gymnasium itself.
 defaults:
   - /registry@_global_.configured.inverted_double_pendulum: configured   # dvc.yaml's model stages run for it
   - /learner@learners.enac: gym
@@ -14,6 +15,9 @@ plant:
     x: {quantity: "qpos:slider", reference: 0.0, noise: 0.0}
     angle1: {quantity: "qpos:hinge", reference: 0.0, noise: 0.0}
     angle2: {quantity: "qpos:hinge2", reference: 0.0, noise: 0.0}
+    vx: {quantity: "qvel:slider", reference: 0.0, noise: 0.0}     # Gymnasium observes the velocities too
+    v1: {quantity: "qvel:hinge", reference: 0.0, noise: 0.0}
+    v2: {quantity: "qvel:hinge2", reference: 0.0, noise: 0.0}
   substeps: 5                  # Gymnasium's frame_skip: control period 5 x 0.01 s
   ctrl_limits: null            # the actuator's ctrlrange, [-1, 1]
   failure:                     # Gymnasium's termination: the tip at or below z = 1
@@ -35,34 +39,40 @@ plant:
     qpos_scale: 0.1
     qvel_scale: 0.1
 learners:
-  enac:                        # conf/learner/gym.yaml with the certified step and KL-bounded steps: unconstrained,
-    step_size: kl              # these steps leave a policy that survives the 100-step trials but falls after them
-    learning_rate: 0.01        # (Gymnasium mean 1043); certified (closed-loop spectral radius <= 0.99) they keep it
-    updates: 20                # 2 runs x 20 updates x 20 trials x 100 steps: about 70,000 environment steps
+  enac:                        # conf/learner/gym.yaml with KL-bounded steps and the certified step (the closed
+    step_size: kl              # loop's spectral radius <= 0.99; it never binds here): one run of 45 updates x 20
+    learning_rate: 1.0         # trials x 100 steps, about 93,000 environment steps with the demonstration
+    updates: 45
     certify: true
     rho_max: 0.99
 policy:
-  degrees: [7, 7, 7]           # the LQG's parts are of order 6: degree 7 imitates them exactly
+  degrees: [1, 1, 1, 1, 1, 1]  # one static gain per input: the demonstrator's form
   sigma: 0.05                  # exploration on u (ctrlrange +-1)
   mode: output
-demo:
-  kind: lqg
-  gains: []
-  q: [1.0, 10.0, 10.0, 0.1, 0.1, 0.1]   # (x, angle1, angle2, their velocities)
+demo:                          # u = -(0.4 x + 2 q1 + 5 q2 + 0.5 vx + 1 v1 + 0.8 v2): the discrete LQR of MuJoCo's
+  kind: pd                     # linearisation weighting the positions only (q = (1, 1, 1, 0, 0, 0), r = 1:
+  gains:                       # K = (0.407, 2.207, 5.309, 0.463, 0.998, 0.835)) rounded to one significant digit;
+    - [-0.4, 0.0]              # in Gymnasium 8711.2, 93/100 episodes to 1000 steps (the exact K: 8896.7, 95/100)
+    - [-2.0, 0.0]
+    - [-5.0, 0.0]
+    - [-0.5, 0.0]
+    - [-1.0, 0.0]
+    - [-0.8, 0.0]
+  q: []                        # lqr/lqg only
   r: 1.0
-  w: [1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4, 1.0e-4]
-  v: [1.0e-4, 1.0e-4, 1.0e-4]
+  w: []
+  v: []
   horizon: 1000
   start: [0.0, 0.05, -0.05, 0.0, 0.0, 0.0]
 imitate:
   ridge: 0.0
   horizon: 1000
 train:
-  runs: 2
-  start: [0.0, 0.05, -0.05, 0.0, 0.0, 0.0]   # the evaluation episode's start (trials: learners.*.trial_starts)
+  runs: 1                      # one long run: with several, the deployed run is picked by a 100-step evaluation
+  start: [0.0, 0.05, -0.05, 0.0, 0.0, 0.0]   # that every run ends at 936 (trials: learners.*.trial_starts)
 gym:
   env_id: InvertedDoublePendulum-v5
-  inputs: ["obs:0", "atan2:1:3", "atan2:2:4"]   # obs = (x, sin q1, sin q2, cos q1, cos q2, ...)
+  inputs: ["obs:0", "atan2:1:3", "atan2:2:4", "obs:5", "obs:6", "obs:7"]   # obs = (x, sin q1, sin q2, cos q1, cos q2, v, ...)
   episodes: 100
   first_seed: 0
 analyse:                       # stage analyse_model: poles and margins on the linearisation, and a slice of

@@ -395,6 +395,17 @@ inverted_pendulum:
         high: 0.2
         count: 3
       horizon: 100
+  media:
+    seconds: 5.0
+    camera: null
+    view:
+      lookat:
+      - 0.0
+      - 0.0
+      - 0.3
+      distance: 2.0
+      azimuth: 90.0
+      elevation: -10.0
 inverted_double_pendulum:
   learners:
     enac:
@@ -406,7 +417,7 @@ inverted_double_pendulum:
       alpha: 0.01
       regulariser: paper
       step_rule: fixed
-      learning_rate: 0.01
+      learning_rate: 1.0
       step_size: kl
       max_step: 0.0
       guard: 'off'
@@ -440,6 +451,18 @@ inverted_double_pendulum:
         noise: 0.0
       angle2:
         quantity: qpos:hinge2
+        reference: 0.0
+        noise: 0.0
+      vx:
+        quantity: qvel:slider
+        reference: 0.0
+        noise: 0.0
+      v1:
+        quantity: qvel:hinge
+        reference: 0.0
+        noise: 0.0
+      v2:
+        quantity: qvel:hinge2
         reference: 0.0
         noise: 0.0
     substeps: 5
@@ -479,33 +502,33 @@ inverted_double_pendulum:
       qvel_scale: 0.1
   policy:
     degrees:
-    - 7
-    - 7
-    - 7
+    - 1
+    - 1
+    - 1
+    - 1
+    - 1
+    - 1
     sigma: 0.05
     mode: output
   demo:
-    kind: lqg
-    gains: []
-    q:
-    - 1.0
-    - 10.0
-    - 10.0
-    - 0.1
-    - 0.1
-    - 0.1
+    kind: pd
+    gains:
+    - - -0.4
+      - 0.0
+    - - -2.0
+      - 0.0
+    - - -5.0
+      - 0.0
+    - - -0.5
+      - 0.0
+    - - -1.0
+      - 0.0
+    - - -0.8
+      - 0.0
+    q: []
     r: 1.0
-    w:
-    - 0.0001
-    - 0.0001
-    - 0.0001
-    - 0.0001
-    - 0.0001
-    - 0.0001
-    v:
-    - 0.0001
-    - 0.0001
-    - 0.0001
+    w: []
+    v: []
     horizon: 300
     start:
     - 0.0
@@ -532,6 +555,9 @@ inverted_double_pendulum:
     - obs:0
     - atan2:1:3
     - atan2:2:4
+    - obs:5
+    - obs:6
+    - obs:7
     episodes: 3
     first_seed: 0
   analyse:
@@ -547,6 +573,17 @@ inverted_double_pendulum:
         high: 0.2
         count: 3
       horizon: 100
+  media:
+    seconds: 5.0
+    camera: null
+    view:
+      lookat:
+      - 0.0
+      - 0.0
+      - 0.6
+      distance: 3.0
+      azimuth: 90.0
+      elevation: -10.0
 profile: smoke
 seed: 0
 workers: 2
