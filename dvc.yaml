@@ -727,6 +727,10 @@ stages:
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/report.py
+      - pipeline/reporting/__init__.py
+      - pipeline/reporting/configured.py
+      - pipeline/reporting/paper.py
+      - pipeline/reporting/studies.py
       - pipeline/robust.py
       - pipeline/stats.py
       - pipeline/sweeps/__init__.py

@@ -1,0 +1,74 @@
+"""The configured experiments' sections: Gymnasium's score beside the published deep-RL results, the
+control analysis, the clips; one row (or clip) per experiment, read from the metrics files."""
+
+from __future__ import annotations
+
+from pipeline.reporting import fmt as _fmt
+
+# Published deep-RL results on the same tasks, quoted (never computed here): Tianshou's MuJoCo benchmark,
+# examples/mujoco/README.md of github.com/thu-ml/tianshou, returns within 1M environment steps on the -v2 tasks.
+PUBLISHED = {
+    "InvertedPendulum": {"SAC": "1000", "TD3": "1000", "PPO": "1000", "NPG": "1000"},
+    "InvertedDoublePendulum": {"SAC": "9359.5 +- 0.4", "TD3": "9349.2 +- 14.3", "PPO": "9231.3 +- 270.4",
+                               "NPG": "9243.2"},
+}
+PUBLISHED_BUDGET = 1_000_000
+
+
+def gym_section(gym: dict) -> list:
+    """The configured experiments scored by Gymnasium itself beside the published deep-RL results."""
+    if not gym:
+        return ["No configured experiment names a Gymnasium environment.", ""]
+    out = ["Each configured experiment's demonstrator, imitation and deployed learned policy (the run with the best "
+           "final evaluation return) scored by Gymnasium's own environment, reward and termination "
+           "(`zpolicy.gym`, episodes from `reset(seed=0..)`); environment steps: everything the pipeline "
+           "simulated to make the policy (the demonstration, the imitation's check, every exploring trial and "
+           "line-search rollout of every run; evaluations not counted). The deployed policy files are "
+           "`reports/policies/<experiment>.json`.", "",
+           "| environment | demonstrator mean | imitation mean | learned mean (std, min) | "
+           "episodes to the time limit | environment steps |", "|---|---|---|---|---|---|"]
+    for env_id, r in gym.items():
+        out.append(f"| {env_id} | {_fmt(r['demonstrator_mean'])} | {_fmt(r['imitation_mean'])} | "
+                   f"{_fmt(r['mean'])} ({_fmt(r['std'])}, {_fmt(r['min'])}) | {r['full_length']}/{r['episodes']} | "
+                   f"{r['env_steps']:,} |")
+    out += ["", f"Published deep-RL results (Tianshou's MuJoCo benchmark, `examples/mujoco/README.md` of "
+            f"thu-ml/tianshou: returns within {PUBLISHED_BUDGET:,} environment steps on the -v2 tasks):", "",
+            "| task | SAC | TD3 | PPO | NPG |", "|---|---|---|---|---|"]
+    for task, row in PUBLISHED.items():
+        if any(env_id.startswith(task + "-") for env_id in gym):
+            out.append(f"| {task} | {row['SAC']} | {row['TD3']} | {row['PPO']} | {row['NPG']} |")
+    return out + [""]
+
+
+def models_section(models: dict) -> list:
+    """The configured experiments' control analysis (stage analyse_model, collected in metrics/models.json)."""
+    if not models:
+        return ["No configured experiment.", ""]
+    out = ["The configured plants linearised by MuJoCo (`zpolicy.linearise`: `mjd_transitionFD` chained over the "
+           "substeps, or centred differences of the control-period step where MuJoCo refuses the integrator, as for "
+           "RK4), closed with each z-policy controller in state space (stage `analyse_model`): the closed loop's "
+           "spectral radius, the disk margin and the classical margins at the plant input, and the share of the "
+           "experiment's region-of-attraction slice (two start coordinates, `<experiment>.analyse.roa`) from which "
+           "the episode does not fail.", "",
+           "| experiment | policy | spectral radius | disk margin alpha | gain margin (lower, upper) | "
+           "phase margin, deg | region of attraction |", "|---|---|---|---|---|---|---|"]
+    for name, rows in models.items():
+        for what, r in rows.items():
+            gm = f"{_fmt(r.get('gain_margin_lower'), 3)}, {_fmt(r.get('gain_margin_upper'), 3)}"
+            out.append(f"| {name} | {what} | {r['spectral_radius']:.4f} | {_fmt(r.get('disk_margin_alpha'), 3)} | "
+                       f"{gm} | {_fmt(r.get('phase_margin_deg'), 1)} | {100 * r['roa_fraction']:.0f} % |")
+    return out + [""]
+
+
+
+def clips_section(root, configured: list) -> list:
+    """Each configured experiment's clip ``media/<name>.gif`` (stage ``media_model``), which must exist."""
+    missing = [f"media/{n}.gif" for n in configured if not (root / "media" / f"{n}.gif").exists()]
+    if missing:
+        raise FileNotFoundError(f"{root / missing[0]} is missing; run `dvc repro media_model`")
+    if not configured:
+        return []
+    return [" ".join(f"![{n}: imitation, deployed run](media/{n}.gif)" for n in configured), "",
+            "The configured experiments (" + ", ".join(f"`{n}`" for n in configured) + "), the same way: the "
+            "imitation (left) beside the deployed learned run (right, the one scored in Gymnasium), from "
+            "`train.start`, seen by the camera of `<experiment>.media`.", ""]
