@@ -707,14 +707,7 @@ stages:
       - reports/metrics/gym.json
       - reports/metrics/models.json
       - reports/media              # every experiment's clips (stages media_*), each named in the report
-      - reports/figures/analysis_spectral_radius.png
-      - reports/figures/analysis_poles.png
-      - reports/figures/analysis_bode.png
-      - reports/figures/analysis_roa.png
-      - reports/figures/fig3.png
-      - reports/figures/fig4.png
-      - reports/figures/fig4_time.png
-      - reports/figures/fig5.png
+      - reports/figures            # every experiment's figures (stages fig3, fig4_5, fig_analysis, render_model)
       - reports/studies           # committed by `make studies`, never run by dvc repro
       - pipeline/__init__.py
       - pipeline/app.py
@@ -1055,6 +1048,51 @@ stages:
         - ${key}.media
       outs:
         - reports/media/${key}.gif:
+            cache: false
+
+  render_model:   # a figure: the first learner's returns per update (figures/<name>_learning.png)
+    foreach: ${configured}
+    do:
+      cmd: ${python} -m pipeline.render ${app} exp=${key} in_dir=data/${key} out_dir=reports
+      deps:
+        - data/${key}/train
+        - pipeline/__init__.py
+        - pipeline/app.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/figures.py
+        - pipeline/io.py
+        - pipeline/numerics.py
+        - pipeline/render.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.learners
+      outs:
+        - reports/figures/${key}_learning.png:
             cache: false
 
   gym_metrics:   # every configured experiment's Gymnasium score and control analysis in metrics files, its deployed policy beside them

@@ -107,6 +107,35 @@ def close(fig) -> None:
     pyplot().close(fig)
 
 
+def learning_curve(trial_reward: np.ndarray, eval_reward: np.ndarray, name: str, trials_per_update: int,
+                   reference: float | None = None):
+    """A configured experiment's learning: the mean exploring-trial return per update of every run (thin) and
+    their mean (bold), the noise-free evaluation's return dashed; ``reference`` (the imitation's) dotted.
+
+    ``trial_reward`` and ``eval_reward``: (runs, updates + 1), from ``history.npz``.
+    """
+    plt = pyplot()
+    trial_reward, eval_reward = np.atleast_2d(trial_reward), np.atleast_2d(eval_reward)
+    runs = trial_reward.shape[0]
+    updates = np.arange(trial_reward.shape[1])
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    for i in range(runs):
+        ax.plot(updates, trial_reward[i], color="tab:blue", linewidth=0.6, alpha=0.5,
+                label="exploring trials, each run" if i == 0 else None)
+    ax.plot(updates, trial_reward.mean(axis=0), color="tab:blue", linewidth=2,
+            label=f"exploring trials, mean of {runs} run{'s' if runs > 1 else ''}")
+    ax.plot(updates, eval_reward.mean(axis=0), color="tab:orange", linestyle="--", linewidth=1.2,
+            label="noise-free evaluation from train.start")
+    if reference is not None:
+        ax.axhline(reference, color="tab:green", linestyle=":", linewidth=1, label="imitation (evaluation)")
+    ax.set_xlabel("parameter update")
+    ax.set_ylabel("return per episode")
+    ax.set_title(f"{name}: learning, {trials_per_update} trials per update", fontsize=10)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    return fig
+
+
 def spectral_radius_over_updates(radius: dict, labels: dict):
     """Closed-loop spectral radius per update: median and the range over runs of each learner, unit line marked."""
     plt = pyplot()

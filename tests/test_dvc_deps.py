@@ -218,7 +218,8 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
     new = {f"{g}@pendulum_copy"
-           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "score", "media_model")}
+           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "score", "media_model",
+                     "render_model")}
     assert dvc_status(repo) == new | {"gym_metrics"}
     _run([str(BIN / "dvc"), "repro"], repo)
     assert dvc_status(repo) == set()
@@ -227,4 +228,5 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     gym = json.loads((repo / "reports/metrics/gym.json").read_text())["gym"]
     assert sorted(gym) == ["InvertedDoublePendulum-v5", "InvertedPendulum-v5"]
     assert (repo / "reports/media/pendulum_copy.gif").stat().st_size > 0  # its clip, named in the report
-    assert "(media/pendulum_copy.gif)" in (repo / "reports/REPORT.md").read_text()
+    report = (repo / "reports/REPORT.md").read_text()
+    assert "(media/pendulum_copy.gif)" in report and "(figures/pendulum_copy_learning.png)" in report

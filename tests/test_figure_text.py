@@ -64,6 +64,9 @@ FIGURES = {
          ("imitation", "reg_best", "reg_median", "reg_worst", "unreg_median", "lqr")},
         np.linspace(-2, 2, 41), np.linspace(-0.6, 0.6, 41), ((-1, 1), (-0.1, 0.1))),
     "pareto": _pareto,
+    "learning_curve": lambda: figures.learning_curve(
+        np.linspace(800, 936, 46)[None] + np.zeros((2, 1)), np.full((2, 46), 936.0), "inverted_double_pendulum", 20,
+        reference=936.0),
 }
 
 

@@ -1,4 +1,5 @@
-"""Stage media's clips: captions, every experiment's panels, and a configured experiment's clip.
+"""Stage media's clips (captions, every experiment's panels, a configured experiment's clip) and stage render's
+figure of a configured experiment.
 
 Oracles: a caption changes only the pixels of the frame's top-left corner and writes white text
 there; the same frames and texts give the same pixels; the stage on a configured experiment
@@ -75,7 +76,8 @@ def pendulum_inputs(tmp_path_factory):
     theta = np.asarray(initial["theta"], float)
     (folder / "train").mkdir()
     (folder / "train" / "history.npz").write_bytes(npz_bytes({
-        "theta": np.stack([theta, theta])[:, None, :], "eval_reward": np.array([[1.0], [2.0]])}))
+        "theta": np.stack([theta, theta])[:, None, :], "eval_reward": np.array([[1.0], [2.0]]),
+        "trial_reward": np.array([[0.5], [1.5]])}))
     return folder
 
 
@@ -101,3 +103,15 @@ def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
     assert np.array_equal(left[body], right[body])  # the same theta: the same episode
     assert not np.array_equal(left[:70], right[:70])  # captions differ: imitation / enac's best run (1)
     assert "media/inverted_pendulum.gif" in res.stdout + res.stderr
+
+
+def test_render_draws_a_configured_experiments_learning_curve(pendulum_inputs, tmp_path):
+    out = tmp_path / "out"
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    res = subprocess.run([PY, "-m", "pipeline.render", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
+                          f"out_dir={out}", f"hydra.run.dir={tmp_path / 'run'}"],
+                         cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
+    assert res.returncode == 0, res.stderr
+    assert [str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()] == ["figures/inverted_pendulum_learning.png"]
+    image = Image.open(out / "figures/inverted_pendulum_learning.png")
+    assert image.size[0] > 600 and np.asarray(image.convert("L")).std() > 10  # a drawn figure, not a blank canvas

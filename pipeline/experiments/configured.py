@@ -7,7 +7,7 @@ split exactly into one z-policy per input, both designed on the plant's own line
 the imitation, the training, the control analysis (``analyse``: a region-of-attraction slice over
 two start coordinates) and, optionally, the Gymnasium environment that scores the result
 (``gym.env_id``; null: not scored) and its clip (``media``). Stages: demonstrate, imitate, train, analyse_model,
-score, media.
+score, media, render.
 """
 
 from __future__ import annotations
@@ -201,6 +201,23 @@ class ConfiguredExperiment(Experiment):
     linearised = True
     has_start_distribution = True
     figures = ()
+
+    def __init_subclass__(cls, **kwargs):
+        """The class of one configured experiment (:func:`pipeline.experiments.experiment_class`): its figure."""
+        super().__init_subclass__(**kwargs)
+        cls.figures = (f"figures/{cls.name}_learning.png",)
+
+    def render(self, inputs, out) -> dict:
+        """``figures/<name>_learning.png``: the first learner's returns per update (stage ``render``)."""
+        from pipeline import figures  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+
+        name, learner = self.learner()
+        h = inputs.npz(self.history_file(name))
+        fig = figures.learning_curve(h["trial_reward"], h["eval_reward"], self.name, learner.trials_per_update,
+                                     reference=float(h["eval_reward"][:, 0].mean()))
+        out.write_figure(self.figures[0], fig)
+        figures.close(fig)
+        return {}
 
     @classmethod
     def media_outputs(cls) -> tuple:

@@ -61,6 +61,20 @@ def models_section(models: dict) -> list:
 
 
 
+def figures_section(root, configured: list) -> list:
+    """Each configured experiment's learning curve ``figures/<name>_learning.png`` (stage ``render_model``)."""
+    missing = [f"figures/{n}_learning.png" for n in configured if not (root / "figures" / f"{n}_learning.png").exists()]
+    if missing:
+        raise FileNotFoundError(f"{root / missing[0]} is missing; run `dvc repro render_model`")
+    out = []
+    for n in configured:
+        out += [f"![{n}: learning](figures/{n}_learning.png)", "",
+                f"`{n}`: the mean return of the exploring trials per update (thin: each run, bold: their mean) and "
+                "the noise-free evaluation from `train.start` (dashed), the deployed learner's (stage `render_model`).",
+                ""]
+    return out
+
+
 def clips_section(root, configured: list) -> list:
     """Each configured experiment's clip ``media/<name>.gif`` (stage ``media_model``), which must exist."""
     missing = [f"media/{n}.gif" for n in configured if not (root / "media" / f"{n}.gif").exists()]
