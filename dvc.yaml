@@ -1016,7 +1016,6 @@ stages:
         - pipeline/experiments/configured.py
         - pipeline/io.py
         - pipeline/media.py
-        - pipeline/metrics.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -1027,6 +1026,7 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/gym.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
@@ -1075,6 +1075,7 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/gym.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
