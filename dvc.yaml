@@ -1043,7 +1043,6 @@ stages:
         - seed
         - ${key}.plant
         - ${key}.policy
-        - ${key}.learners
         - ${key}.train.start
         - ${key}.media
       outs:
@@ -1089,8 +1088,6 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${key}.plant
-        - ${key}.policy
         - ${key}.learners
       outs:
         - reports/figures/${key}_learning.png:
