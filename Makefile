@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test test-fast repro smoke bench params diff clean studies robust timings
+.PHONY: all setup test test-fast lint repro smoke bench params diff clean studies robust timings
 
 all: test
 
@@ -30,6 +30,9 @@ test: setup  ## run the test suite
 
 test-fast: setup  ## the tests not marked slow (the edit loop, well under a minute); `make test` runs them all
 	$(BIN)/python -m pytest -m "not slow"
+
+lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/
+	$(BIN)/ruff check zpolicy pipeline tests ci
 
 repro: setup  ## regenerate every figure and metric (the full pipeline), then print the stage wall times
 	$(BIN)/python -m pipeline.compose --check

@@ -87,7 +87,8 @@ def html_table(diff: dict, kind: str, a: str, b: str) -> str:
             for path in sorted(diff) for key, e in sorted(diff[path].items())]
     if not rows:
         return f"<p>No {kind} changed.</p>"
-    head = f"<tr><th>Path</th><th>{kind[:-1].capitalize()}</th><th>{html.escape(a)}</th><th>{html.escape(b)}</th><th>Change</th></tr>"
+    head = (f"<tr><th>Path</th><th>{kind[:-1].capitalize()}</th><th>{html.escape(a)}</th><th>{html.escape(b)}</th>"
+            "<th>Change</th></tr>")
     same = ' class="same"'
     body = "".join(
         f"<tr{same if d == 0 else ''}><td>{html.escape(p)}</td><td>{html.escape(k)}</td>"

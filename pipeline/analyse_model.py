@@ -74,11 +74,13 @@ def main(run: app.Run) -> None:
     grid[:, roa.second.coordinate] = np.repeat(ys, xs.size)
     result["roa"] = {"coordinates": [roa.first.coordinate, roa.second.coordinate], "first": xs.tolist(),
                      "second": ys.tolist(), "horizon": roa.horizon}
-    for what, ctrl, theta in (("demonstrator", demonstrator, theta_demo), ("imitation", exp.controller, theta_imitation),
+    for what, ctrl, theta in (("demonstrator", demonstrator, theta_demo),
+                              ("imitation", exp.controller, theta_imitation),
                               ("learned", exp.controller, finals[best])):
         ep = evaluate(plant, ctrl, np.tile(theta, (grid.shape[0], 1)), grid, roa.horizon)
         ok = ~np.asarray(ep.failed)
-        result["roa"][what] = {"fraction": float(ok.mean()), "success": ok.reshape(ys.size, xs.size).astype(int).tolist()}
+        result["roa"][what] = {"fraction": float(ok.mean()),
+                               "success": ok.reshape(ys.size, xs.size).astype(int).tolist()}
         log.info("%s %s: spectral radius %.4f, region of attraction %.0f %% of the grid", exp.name, what,
                  result[what]["spectral_radius"] if what != "learned" else result["learned"][best]["spectral_radius"],
                  100 * ok.mean())

@@ -73,9 +73,11 @@ def expand_shorthand(argv: list) -> tuple[list, dict]:
                                   f"variant={variant}; with a sweep over variants write the full keys "
                                   f"{exp}.learners.<name>.<key>")
             prefix = f"{exp}.learners.{variant}"
-            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(3)}", arg)
+            # re.sub calls the lambda at once, in this iteration: no late binding
+            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(3)}", arg)  # noqa: B023
         else:
-            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(2)}{m.group(3)}", arg)
+            # re.sub calls the lambda at once, in this iteration: no late binding
+            new = _SHORT.sub(lambda m: f"{m.group(1)}{prefix}{m.group(2)}{m.group(3)}", arg)  # noqa: B023
         out.append(new)
         typed_as[new.split("=", 1)[0].lstrip("+~")] = arg.split("=", 1)[0].lstrip("+~")
     return out, typed_as
@@ -232,7 +234,8 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
     for n, entry in run.configured.items():
         if n not in configured:
             raise ConfigError(f"configured.{n}: {n!r} is not an experiment without a module of its own "
-                              f"({', '.join(configured) or 'there is none'}); its registry line names another experiment")
+                              f"({', '.join(configured) or 'there is none'}); its registry line names another "
+                              "experiment")
         if entry != {"kind": "configured"}:
             raise ConfigError(f"configured.{n} must be the registry entry {{kind: configured}} "
                               f"(conf/registry/configured.yaml), got {entry!r}")

@@ -5,10 +5,11 @@ prints, in one process and on one MuJoCo thread:
 
 1. **The ratio.** After one untimed warm-up round, interleaved rounds (alternating which side
    goes first) of (a) ``zpolicy.learn.train`` at the paper's size (29 trials, 500 steps,
-   degree 10, ``--seeds`` learning runs in lockstep, ``--updates`` updates: rollouts, scores, estimator and step rule, everything the training stage does
-   per update) and (b) bare ``Batch.step`` of the same model, batch size and number of
-   steps. Each side is timed in CPU seconds of this process (``time.process_time``), so
-   other processes on a shared machine do not count. Printed: per-round CPU microseconds
+   degree 10, ``--seeds`` learning runs in lockstep, ``--updates`` updates: rollouts,
+   scores, estimator and step rule, everything the training stage does per update) and
+   (b) bare ``Batch.step`` of the same model, batch size and number of steps. Each side is
+   timed in CPU seconds of this process (``time.process_time``), so other processes on a
+   shared machine do not count. Printed: per-round CPU microseconds
    per simulated step of each side and their ratio (bare / loop, target >= 0.8), then the
    median and range over rounds. Every simulation of the batch counts at every step to the
    horizon (a finished episode stays in the batch, masked; a round stops early only when

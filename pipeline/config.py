@@ -206,7 +206,8 @@ class RunConfig:
     timings: Optional[str]
     resume: bool
     policy_file: Optional[str]
-    configured: Dict[str, Any]  # name -> registry entry of the experiments without code of their own (dvc.yaml's foreach; checked by load)
+    # name -> registry entry of the experiments without code of their own (dvc.yaml's foreach; checked by load)
+    configured: Dict[str, Any]
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -143,7 +143,8 @@ def spectral_radius_over_updates(radius: dict, labels: dict):
     for i, (name, r) in enumerate(radius.items()):
         colour = ("tab:blue", "tab:red", "tab:purple")[i % 3]
         updates = np.arange(r.shape[1])
-        ax.plot(updates, np.median(r, axis=0), color=colour, label=f"{labels.get(name, name)}: median of {r.shape[0]} runs")
+        ax.plot(updates, np.median(r, axis=0), color=colour,
+                label=f"{labels.get(name, name)}: median of {r.shape[0]} runs")
         ax.fill_between(updates, r.min(axis=0), r.max(axis=0), color=colour, alpha=0.18, linewidth=0,
                         label=f"{labels.get(name, name)}: min to max")
     ax.axhline(1.0, color="k", linestyle="--", linewidth=1, label="stability limit |z| = 1")

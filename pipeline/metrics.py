@@ -188,7 +188,8 @@ def learner_statistics(eval_reward, horizon: int, trials_per_update: int) -> dic
     n_collapsed = int(collapsed(ev, horizon).sum())
     frac = wilson(n_collapsed, ev.shape[0])
     out = {**summary_metrics("final", ev[:, -1]),
-           "collapse_fraction": frac["fraction"], "collapse_ci_low": frac["ci_low"], "collapse_ci_high": frac["ci_high"]}
+           "collapse_fraction": frac["fraction"], "collapse_ci_low": frac["ci_low"],
+           "collapse_ci_high": frac["ci_high"]}
     eff = efficiency(ev, THRESHOLD, trials_per_update)
     out["runs_reaching_threshold"] = eff["reach"]["n_reached"]
     if eff["reach"]["n_reached"]:

@@ -3,7 +3,8 @@
 Reads from ``in_dir`` (``reports/``) the metrics, figures and the committed studies
 (``studies/<name>/study.json``); nothing is typed in except the paper's own numbers, which are quoted as such.
 The report holds nothing that changes between runs of the same commit (no wall times,
-dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for byte. The sections come from :mod:`pipeline.reporting`.
+dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for byte.
+The sections come from :mod:`pipeline.reporting`.
 """
 
 from __future__ import annotations

@@ -300,7 +300,8 @@ def main(argv=None) -> int:
     for n, a in arms.items():  # a median that is not finite (most runs never reach -62) is no metric: say so
         metrics[n] = {k: v for k, v in a["summary"].items() if not (isinstance(v, float) and not np.isfinite(v))}
         for k in sorted(set(a["summary"]) - set(metrics[n])):
-            print(f"warning: arm {n}: {k} is {a['summary'][k]} (left out of robust.json; see table.md)", file=sys.stderr)
+            print(f"warning: arm {n}: {k} is {a['summary'][k]} (left out of robust.json; see table.md)",
+                  file=sys.stderr)
     check_metrics("robust", {"robust": metrics})
     args.metrics.mkdir(parents=True, exist_ok=True)
     (args.metrics / "robust.json").write_text(json.dumps({"robust": metrics}, indent=2) + "\n")

@@ -69,7 +69,8 @@ def main(run: app.Run) -> None:
     theta_learned = exp.check_policy(from_json(policy_bytes.decode()), str(inputs.path(policy_name)))
     references = [i.reference for i in exp.cfg.plant.inputs.values()]
     scores = {}
-    for what, ctrl, theta in (("demonstrator", demonstrator, demo["theta"]), ("imitation", exp.controller, theta_imitation),
+    for what, ctrl, theta in (("demonstrator", demonstrator, demo["theta"]),
+                              ("imitation", exp.controller, theta_imitation),
                               ("learned", exp.controller, theta_learned)):
         s = score(gym_cfg.env_id, ctrl, np.asarray(theta, float), gym_cfg.inputs, references, gym_cfg.episodes,
                   gym_cfg.first_seed, progress=_bar(run, f"{exp.name} {what}", gym_cfg.episodes))

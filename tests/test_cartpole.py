@@ -3,7 +3,6 @@
 import mujoco
 import numpy as np
 import pytest
-from scipy import linalg
 
 from zpolicy.plants.cartpole import (
     CartPole,

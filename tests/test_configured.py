@@ -24,7 +24,8 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
 @pytest.mark.parametrize("override, words", [
     ("inverted_pendulum.plant.actuator=motor", ["inverted_pendulum.plant.actuator", "'motor'", "'slide'"]),
     ("inverted_pendulum.plant.model=no/such.xml", ["inverted_pendulum.plant.model", "no such file"]),
-    ("inverted_pendulum.plant.inputs.x.quantity=qpos:cart", ["inverted_pendulum.plant.inputs", "no joint named 'cart'"]),
+    ("inverted_pendulum.plant.inputs.x.quantity=qpos:cart",
+     ["inverted_pendulum.plant.inputs", "no joint named 'cart'"]),
     ("inverted_pendulum.plant.failure.angle.quantity=sensor:gyro", ["plant.failure", "no sensor named 'gyro'"]),
     ("inverted_pendulum.policy.degrees=[4]", ["inverted_pendulum.policy.degrees", "x, angle"]),
     ("inverted_pendulum.train.start=[0,0.5,0,0]", ["inverted_pendulum.train.start", "failure rule angle",
@@ -36,7 +37,8 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     ("inverted_pendulum.media.view.distance=0", ["inverted_pendulum.media.view.distance", "> 0"]),
 ])
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
+              tmp_path)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2, res.stderr
     assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
@@ -52,7 +54,8 @@ def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_pa
     ("configured.inverted_pendulum.kind=other", ["configured.inverted_pendulum must be the registry entry"]),
 ])
 def test_the_registry_must_name_exactly_the_configured_experiments(override, words, tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
+              tmp_path)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     for word in words:

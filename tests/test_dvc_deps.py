@@ -13,6 +13,9 @@ Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
   stage, or for a ``foreach`` entry by one of its items);
 - adding a module that no stage imports leaves every stage cached; changing a module makes stale
   exactly the stages that import it.
+
+With ``ZP_SMOKE_SNAPSHOT=<file>`` (``.ci/run``), the run's outputs are hashed into that file, and the
+smoke check (``ci/smoke.py check --reference <file>``) takes this run as its second, independent one.
 """
 
 from __future__ import annotations
@@ -28,6 +31,9 @@ import pytest
 
 from conftest import copy_worktree
 from pipeline.app import ROOT
+
+sys.path.insert(0, str(ROOT / "ci"))
+import smoke as ci_smoke  # noqa: E402  (ci/smoke.py: the smoke check's copy and its snapshot)
 
 PY = sys.executable
 BIN = Path(PY).parent
@@ -72,15 +78,13 @@ def probed(tmp_path_factory):
 
     base = tmp_path_factory.mktemp("deps")
     repo = copy_worktree(base / "repo")
-    (repo / ".venv").symlink_to(ROOT / ".venv")
-    (repo / "dvc.lock").unlink()
-    _git(repo, "init", "-q")
-    _git(repo, "add", "-A")
-    _git(repo, "commit", "-qm", "copy")
+    ci_smoke.prepare(repo)  # as ci/smoke.py prepares its copy: no dvc.lock, no generated outputs, one commit
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
     probe_dir = base / "probe"
     probe_dir.mkdir()
     _run([str(BIN / "dvc"), "repro"], repo, probe_dir)
+    if os.environ.get("ZP_SMOKE_SNAPSHOT"):  # .ci/run: the smoke check compares its own run with this one
+        ci_smoke.write_snapshot(repo, Path(os.environ["ZP_SMOKE_SNAPSHOT"]))
     stages = {s.name: s for s in Repo(str(repo)).index.stages}
     by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
     records = {}
@@ -165,7 +169,7 @@ def test_params_are_exactly_the_keys_each_stage_reads(probed):
         everything = set(records[name]["params"])
         read = {k for k in everything if k.split(".", 1)[0] not in PLUMBING}  # plumbing need not be declared
         declared = _params(stage)
-        covered = lambda key: any(key == p or key.startswith(p + ".") for p in declared)  # noqa: E731
+        covered = lambda key: any(key == p or key.startswith(p + ".") for p in declared)  # noqa: E731, B023 (used in this iteration)
         if [k for k in read if not covered(k)]:
             missing[name] = sorted(k for k in read if not covered(k))
         for p in declared:  # ... but where it is (gym_metrics: configured), it must be read
@@ -212,7 +216,8 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     config = repo / "conf/config.yaml"
     config.write_text(config.read_text().replace(
         "  - experiment@inverted_double_pendulum: inverted_double_pendulum",
-        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n  - experiment@pendulum_copy: pendulum_copy"))
+        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n"
+        "  - experiment@pendulum_copy: pendulum_copy"))
     smoke = (repo / "conf/profile/smoke.yaml").read_text()
     block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))

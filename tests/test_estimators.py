@@ -98,7 +98,8 @@ def test_enac_unregularised_equals_lstsq(baseline, shape, rng):
 
 
 @pytest.mark.parametrize("baseline", BASELINES)
-@pytest.mark.parametrize("regulariser, lam_of_F", [("fixed", lambda F, a: a), ("trace", lambda F, a: a * np.trace(F) / len(F))])
+@pytest.mark.parametrize("regulariser, lam_of_F", [("fixed", lambda F, a: a),
+                                                   ("trace", lambda F, a: a * np.trace(F) / len(F))])
 def test_enac_regularised_equals_ridge_with_unpenalised_baseline(baseline, regulariser, lam_of_F, rng):
     alpha = 0.3
     dlogpi, rewards = _random_problem(rng, 30, 4, 5, scale=0.5)

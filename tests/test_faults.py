@@ -416,7 +416,8 @@ def test_compose_names_the_group_as_typed_with_its_options():
     from pipeline.compose import compose
     from pipeline.config import ConfigError
 
-    with pytest.raises(ConfigError, match=r"^experiment@cartpole: no option 'nope'; options: cartpole, inverted_double_pendulum, inverted_pendulum, robot$"):
+    with pytest.raises(ConfigError, match=(r"^experiment@cartpole: no option 'nope'; options: cartpole, "
+                                           r"inverted_double_pendulum, inverted_pendulum, robot$")):
         compose(["experiment@cartpole=nope"])
     with pytest.raises(ConfigError, match=r"^sweep: a config group with no default here; add one with \+sweep="):
         compose(["sweep=sigma"])
@@ -577,8 +578,8 @@ def test_a_cart_pole_start_outside_the_failure_limits_is_refused_by_the_plant():
     plant = CartPole()  # limits |x| < 2.4 m, |angle| < 0.7 rad
     inside = [[0.5, 0.05, 3.0, -1.0], [-2.39, 0.69, 0.0, 0.0]]  # velocities have no limit
     np.testing.assert_array_equal(plant.check_starts(inside), inside)
-    for row, start in enumerate([[1e9, 0.0], [2.4, 0.0], [0.0, -0.7], [0.0, 3.0]]):
-        with pytest.raises(ValueError, match=rf"^starts: row 1, \(x, angle\) = .*outside the failure limits "
+    for _row, start in enumerate([[1e9, 0.0], [2.4, 0.0], [0.0, -0.7], [0.0, 3.0]]):
+        with pytest.raises(ValueError, match=r"^starts: row 1, \(x, angle\) = .*outside the failure limits "
                                              r"\|x\| < 2.4 m, \|angle\| < 0.7 rad"):
             plant.check_starts([[0.5, 0.05], start])
     with pytest.raises(ValueError, match=r"starts must be \(1, 2\) rows"):

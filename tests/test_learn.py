@@ -333,7 +333,8 @@ def test_trial_starts_drawn_per_trial_from_the_runs_stream(cartpole_imitation):
     again = train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0, 1], trial_starts=box)
     np.testing.assert_array_equal(again.theta, moved.theta)
     with pytest.raises(ValueError, match="trial_starts returned shape"):
-        train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0], trial_starts=lambda rng, n: np.zeros((n, 3)))
+        train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0],
+              trial_starts=lambda rng, n: np.zeros((n, 3)))
     with pytest.raises(ValueError, match="needs a start distribution"):
         train(plant, ctrl, theta0, start, cfg, root_seed=5, seed_indices=[0])
     # with "point" a sampler is not used

@@ -112,6 +112,7 @@ def test_render_draws_a_configured_experiments_learning_curve(pendulum_inputs, t
                           f"out_dir={out}", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr
-    assert [str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()] == ["figures/inverted_pendulum_learning.png"]
+    assert ([str(p.relative_to(out)) for p in out.rglob("*") if p.is_file()]
+            == ["figures/inverted_pendulum_learning.png"])
     image = Image.open(out / "figures/inverted_pendulum_learning.png")
     assert image.size[0] > 600 and np.asarray(image.convert("L")).std() > 10  # a drawn figure, not a blank canvas

@@ -49,5 +49,6 @@ def test_the_wheel_requires_numpy_scipy_and_mujoco_only(wheel):
 def test_the_wheel_holds_the_library_its_models_and_py_typed_but_not_the_pipeline(wheel):
     names = wheel.namelist()
     assert "zpolicy/py.typed" in names
-    assert {"zpolicy/plants/cartpole/cartpole.xml", "zpolicy/plants/ball_interception/ball_interception.xml"} <= set(names)
+    assert {"zpolicy/plants/cartpole/cartpole.xml",
+            "zpolicy/plants/ball_interception/ball_interception.xml"} <= set(names)
     assert not [n for n in names if n.startswith(("pipeline/", "tests/", "ci/", "conf/"))]

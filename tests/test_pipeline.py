@@ -38,8 +38,8 @@ from pipeline.io import Folder, npz_bytes
 
 PY = sys.executable
 BIN = Path(PY).parent
-STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render", "report",
-                 "analyse", "media", "score", "gym_metrics", "analyse_model",
+STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render",
+                 "report", "analyse", "media", "score", "gym_metrics", "analyse_model",
                  "render_analysis")
 
 
@@ -301,8 +301,9 @@ DVC_STAGES = dvc_stages()
 def test_dvc_yaml_foreach_expansion_is_complete():
     """The hand expansion finds the stages DVC runs (so the tests below check all of them)."""
     assert {"demonstrate@cartpole", "demonstrate@robot", "imitate@cartpole", "imitate@robot", "train@cartpole-reg",
-            "train@cartpole-unreg", "train@robot-enac", "train@robot-no_line_search", "anchor", "generalise", "references",
-            "evaluate@robot-enac", "evaluate@robot-no_line_search", "fig3", "fig4_5", "report"} <= set(DVC_STAGES)
+            "train@cartpole-unreg", "train@robot-enac", "train@robot-no_line_search", "anchor", "generalise",
+            "references", "evaluate@robot-enac", "evaluate@robot-no_line_search", "fig3", "fig4_5",
+            "report"} <= set(DVC_STAGES)
     assert not [n for n, s in DVC_STAGES.items() if "${" in json.dumps(s)], "an unexpanded ${...} is left"
     run_modules = {parse_cmd(s["cmd"])[0].split(".", 1)[1] for s in DVC_STAGES.values()}
     assert run_modules == set(STAGE_MODULES)

@@ -26,7 +26,8 @@ def trained(tmp_path_factory):
     """A smoke-size hand run of the cart-pole learner and one of the robot's, in DVC mode (out_dir=)."""
     root = tmp_path_factory.mktemp("policies")
     for exp in ("cartpole", "robot"):
-        done = run(["pipeline.train", f"exp={exp}", *SMOKE, f"out_dir={root / exp}", f"hydra.run.dir={root / ('hydra-' + exp)}"])
+        done = run(["pipeline.train", f"exp={exp}", *SMOKE, f"out_dir={root / exp}",
+                    f"hydra.run.dir={root / ('hydra-' + exp)}"])
         assert done.returncode == 0, done.stderr[-2000:]
     return root
 

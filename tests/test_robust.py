@@ -9,7 +9,7 @@ import pytest
 from zpolicy.controllers import SumController
 from zpolicy.learn import LearnerConfig, seed_streams, train
 from zpolicy.plants.base import UniformStarts
-from zpolicy.plants.cartpole import CartPole, CartPoleParams
+from zpolicy.plants.cartpole import CartPole
 from zpolicy.rollout import rollout
 
 CONTROLLER = SumController((10, 10), 2.0)

@@ -52,5 +52,6 @@ def test_the_goal_sentence_gives_the_distance_to_each_missed_goal():
     s = _arm(-60.0, 20, 0.95, 0.04, 1200, 0, runs=20)["summary"]
     text = goal_sentence(s)
     assert text.startswith("- Goals (issue 22) for `best`: met 3 of 5")
-    assert "reward_final_mean -60 (>= -51.7, 8.3 short)" in text and "trials_to_62_median 1200 (<= 1000, 200 short)" in text
+    assert ("reward_final_mean -60 (>= -51.7, 8.3 short)" in text
+            and "trials_to_62_median 1200 (<= 1000, 200 short)" in text)
     assert "runs_all_66 20 (>= 20)" in text

@@ -13,10 +13,10 @@ Pure functions, no file or config access:
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import linalg
 
 from .analysis_linear import (
     closed_loop,
@@ -28,6 +28,9 @@ from .analysis_linear import (
 )
 from .analysis_margins import loop_gain, loop_margins, lqr_loop_margins, margins_of_loop
 from .controllers import SumController
+
+if TYPE_CHECKING:  # python-control (slow to import) is only named in annotations here
+    import control
 
 __all__ = [
     "linearise_plant", "policy_ss", "closed_loop", "closed_loop_matrix", "closed_loop_spectral_radius",
@@ -81,6 +84,8 @@ def spectral_radius_gradient(plant_ss: control.StateSpace, controller: SumContro
     defective one (w^H v = 0); there the value returned is one one-sided derivative, or
     inf/nan.
     """
+    from scipy import linalg
+
     theta = _check_theta(controller, theta)
     probes = theta + np.vstack([np.zeros(theta.size), np.eye(theta.size)])
     mats = closed_loop_matrix(plant_ss, controller, probes)

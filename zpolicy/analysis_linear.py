@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-import control
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike
@@ -21,11 +20,13 @@ from .plants.model import ModelPlant, parse_quantity
 from .policy import theta_to_ba
 
 if TYPE_CHECKING:  # the cart-pole is only named in annotations: a configured plant's stages need not import it
+    import control  # slow to import: the functions that build systems import it when called
+
     from .plants.cartpole import CartPole
 
 __all__ = [
-    "linearise_plant", "linearise_model_plant", "policy_ss", "closed_loop", "closed_loop_matrix", "closed_loop_spectral_radius",
-    "lqr_closed_loop_spectral_radius",
+    "linearise_plant", "linearise_model_plant", "policy_ss", "closed_loop", "closed_loop_matrix",
+    "closed_loop_spectral_radius", "lqr_closed_loop_spectral_radius",
 ]
 
 
@@ -68,6 +69,8 @@ def linearise_plant(plant: CartPole | ModelPlant, eps: float = 1e-6) -> control.
 
         A = A1^n,    B = sum_{k=0}^{n-1} A1^k B1.
     """
+    import control
+
     if isinstance(plant, ModelPlant):
         return linearise_model_plant(plant, eps)
     model = plant.model
@@ -128,6 +131,8 @@ def linearise_model_plant(plant: ModelPlant, eps: float = 1e-6, method: str = "a
         limits ignored); outputs y: the controller inputs' quantities (e_i = w_i - y_i, so in
         deviations from the point e = -y); D = 0; ``dt = plant.control_period``.
     """
+    import control
+
     model = plant.model
     centre = plant.params.start.centre(model)
     qpos, qvel = centre[: model.nq], centre[model.nq :]
@@ -180,6 +185,8 @@ def policy_ss(controller: SumController, theta: ArrayLike, dt: float) -> control
     by z^(m-1)), realised with m - 1 states; ``control.append`` stacks them and a
     static row of ones sums their outputs.
     """
+    import control
+
     dt = _check_dt(dt)
     theta = np.asarray(theta, dtype=float)
     if theta.shape != (controller.n_params,):
@@ -191,6 +198,8 @@ def policy_ss(controller: SumController, theta: ArrayLike, dt: float) -> control
 
 
 def _check_plant(plant_ss, n_inputs: int):
+    import control
+
     if not isinstance(plant_ss, control.StateSpace):
         raise TypeError(f"plant_ss must be a control.StateSpace, got {type(plant_ss).__name__}")
     dt = _check_dt(plant_ss.dt)
@@ -225,6 +234,8 @@ def closed_loop(plant_ss: control.StateSpace, controller: SumController, theta: 
     direct feedthrough acts on the current y and D = 0, so there is no algebraic loop.
     Built with ``control.feedback(P, K, sign=-1)``: y = P (d - K y).
     """
+    import control
+
     _, _, _, dt = _check_plant(plant_ss, controller.n_inputs)
     return control.feedback(plant_ss, policy_ss(controller, theta, dt), sign=-1)
 

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
-import control
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import optimize
 
 from .analysis_linear import _check_plant, policy_ss
 from .controllers import SumController
+
+if TYPE_CHECKING:  # python-control is slow to import (so is scipy.optimize): the functions import them when called
+    import control
 
 __all__ = ["loop_gain", "loop_margins", "lqr_loop_margins", "margins_of_loop"]
 
@@ -22,6 +25,8 @@ def loop_gain(plant_ss: control.StateSpace, controller: SumController, theta: Ar
     signal returning to u is -K P u, so the closed loop is u = d - L u, the negative-feedback
     convention of ``control.stability_margins`` (closed-loop poles: zeros of 1 + L).
     """
+    import control
+
     _, _, _, dt = _check_plant(plant_ss, controller.n_inputs)
     return control.series(plant_ss, policy_ss(controller, theta, dt))
 
@@ -51,6 +56,8 @@ def _real_point(A, B, C, D, z: float) -> complex:
 
 def _roots(f, w: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Refined zeros of f between grid points where ``values`` (f on the grid) changes sign."""
+    from scipy import optimize
+
     cells = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
     return np.array([optimize.brentq(f, w[i], w[i + 1], xtol=1e-14, rtol=4 * np.finfo(float).eps)
                      for i in cells])
@@ -103,6 +110,9 @@ def margins_of_loop(L: control.StateSpace | control.TransferFunction) -> dict:
     are reported but mean nothing. The delay margin is continuous in tau; only whole
     periods are realisable in the sampled loop.
     """
+    import control
+    from scipy import optimize
+
     dt = L.dt
     if isinstance(dt, bool) or not (np.isscalar(dt) and dt > 0):
         raise ValueError(f"L must be a discrete-time system with dt > 0, got dt={dt!r}")
@@ -207,6 +217,8 @@ def lqr_loop_margins(plant_ss: control.StateSpace, K: ArrayLike) -> dict:
     dict
         See :func:`margins_of_loop`.
     """
+    import control
+
     A = np.asarray(plant_ss.A, dtype=float)
     B = np.asarray(plant_ss.B, dtype=float)
     K = np.asarray(K, dtype=float)

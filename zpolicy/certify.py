@@ -9,14 +9,17 @@ z-policies in state space.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 
 from .analysis_linear import closed_loop_spectral_radius
 from .analysis_margins import loop_margins
 from .controllers import SumController
 from .learner_config import LearnerConfig
+
+if TYPE_CHECKING:  # python-control (slow to import) is only named in annotations here
+    import control
 
 __all__ = ["Certified", "certify_step", "unstable_share"]
 

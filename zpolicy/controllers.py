@@ -10,7 +10,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
 
 from .exploration import check_mode, lagged_score_sums, mean_gradient_output, regressor_rows, score
 from .policy import BatchedFilter, ZPolicy, n_params, spectral_radius, theta_to_ba
@@ -160,6 +159,8 @@ class SumController:
         -------
         ndarray, shape (G, n_trials, n_params)
         """
+        from scipy import signal
+
         thetas = np.atleast_2d(np.asarray(thetas, dtype=float))
         e = np.asarray(e, dtype=float)
         noise = np.asarray(noise, dtype=float)

@@ -19,7 +19,8 @@ if TYPE_CHECKING:
 
     from .plants.ball_interception import BallInterception
 
-__all__ = ["pd_controllers", "pd_sample_controllers", "lqr_pd_gains", "lqg_controllers", "Demonstration", "teleoperator_demo"]
+__all__ = ["pd_controllers", "pd_sample_controllers", "lqr_pd_gains", "lqg_controllers", "Demonstration",
+           "teleoperator_demo"]
 
 
 def pd_controllers(dt: float, gains: Sequence[Sequence[float]]) -> tuple[SumController, np.ndarray]:
@@ -163,7 +164,8 @@ def lqg_controllers(plant_ss: control.StateSpace, q: Sequence[float], r: float, 
     n, k = A.shape[0], C.shape[0]
     for name, vals, size, low in (("q", q, n, 0.0), ("w", w, n, 0.0), ("v", v, k, None)):
         vals = np.asarray(vals, dtype=float)
-        ok = vals.shape == (size,) and np.all(np.isfinite(vals)) and (vals.min() > 0 if low is None else vals.min() >= 0)
+        ok = (vals.shape == (size,) and np.all(np.isfinite(vals))
+              and (vals.min() > 0 if low is None else vals.min() >= 0))
         if not ok:
             raise ValueError(f"{name} must be {size} finite variances/weights ({'> 0' if low is None else '>= 0'}), "
                              f"got {np.asarray(vals).tolist()}")

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
 
 from .policy import theta_to_ba
 
@@ -75,6 +74,8 @@ def mean_gradient_output(theta: ArrayLike, degree: int, e: ArrayLike) -> tuple[n
     d mu / d a_k = -z^-k (1/A) mu. So two filterings through 1/A give every
     derivative as a delayed copy; theta[j] = b[m-1-j] and theta[m+i] = -a[m-1-i].
     """
+    from scipy import signal
+
     b, a = theta_to_ba(theta, degree)
     e = np.atleast_2d(np.asarray(e, dtype=float))
     m = int(degree)
@@ -120,6 +121,8 @@ def regressor_rows(e: ArrayLike, fed_back: ArrayLike, degree: int) -> np.ndarray
 
 def mean_output(theta: ArrayLike, degree: int, e: ArrayLike) -> np.ndarray:
     """Noise-free mean of the ``output`` mode: ``lfilter(b, a, e)``."""
+    from scipy import signal
+
     b, a = theta_to_ba(theta, degree)
     return signal.lfilter(b, a, np.asarray(e, dtype=float), axis=-1)
 

@@ -13,12 +13,12 @@ import concurrent.futures as cf
 import enum
 import multiprocessing as mp
 import os
-import signal
+import signal  # the standard library's (SIGINT), not scipy.signal
 import threading
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, fields
+from typing import TYPE_CHECKING
 
-import control
 import numpy as np
 from numpy.typing import ArrayLike
 
@@ -30,6 +30,9 @@ from .learner_config import LearnerConfig
 from .lifeline import watch_parent
 from .plants.base import Plant
 from .rollout import rollout
+
+if TYPE_CHECKING:  # python-control is slow to import: _worker imports it when it rebuilds a plant_ss
+    import control
 
 # LearnerConfig lives in its own module (the settings, validated once) and is part of this API.
 __all__ = ["LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams", "propose_step", "train",
@@ -565,7 +568,7 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
     S, C, L, H = len(streams), len(cfg.line_search_scales), cfg.line_search_trials, cfg.horizon
     rows, noise, sensor_parts = [], np.zeros((S * C * L, H, controller.n_noise)), []
     for i, st in enumerate(streams):
-        for j, c in enumerate(cfg.line_search_scales):
+        for _j, c in enumerate(cfg.line_search_scales):
             cand = thetas[i]
             if grads[i] is not None:  # a skipped update's candidates all stay at theta
                 try:
@@ -589,6 +592,8 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
 def _worker(args):
     ss = args[-4]
     if ss is not None:  # python-control's StateSpace does not pickle: its matrices travel
+        import control
+
         ss = control.ss(*ss)
     return train(*args[:-5], trial_starts=args[-5], plant_ss=ss, nthread=args[-3], progress=args[-2],
                  position=args[-1])

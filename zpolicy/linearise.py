@@ -144,7 +144,8 @@ def step_jacobians(model: mujoco.MjModel, actuator: int, substeps: int, qpos: Ar
     return A, B
 
 
-def output_jacobian(model: mujoco.MjModel, read: Callable[[mujoco.MjData], ArrayLike], qpos: ArrayLike, qvel: ArrayLike, eps: float = 1e-6) -> np.ndarray:
+def output_jacobian(model: mujoco.MjModel, read: Callable[[mujoco.MjData], ArrayLike], qpos: ArrayLike, qvel: ArrayLike,
+                    eps: float = 1e-6) -> np.ndarray:
     """Centred finite differences of outputs ``read(data) -> (k,)`` (after ``mj_forward``) in the tangent state.
 
     Returns

@@ -12,10 +12,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
 
-if TYPE_CHECKING:  # python-control is the optional `analysis` extra, imported by to_tf only
+# python-control is the optional `analysis` extra, imported by to_tf only; scipy.signal is slow to import,
+# imported by filter and to_dlti when called
+if TYPE_CHECKING:
     import control
+    from scipy import signal
 
 __all__ = [
     "ZPolicy",
@@ -182,6 +184,8 @@ class ZPolicy:
 
     def filter(self, e: ArrayLike, axis: int = -1) -> np.ndarray:
         """Output for input ``e`` along ``axis`` from zero initial state, ``lfilter(b, a, e)``."""
+        from scipy import signal
+
         e = np.asarray(e, dtype=float)
         return signal.lfilter(self.b, self.a, e, axis=axis)
 
@@ -204,6 +208,8 @@ class ZPolicy:
 
     def to_dlti(self, dt: float) -> signal.dlti:
         """The policy as ``scipy.signal.dlti`` with sampling time ``dt``."""
+        from scipy import signal
+
         if not dt > 0:
             raise ValueError(f"dt must be > 0, got {dt}")
         # dlti takes coefficients in descending powers of z; b, a padded to equal length are.

@@ -24,14 +24,16 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import signal
 
 from ._files import atomic_write
 from .controllers import SumController
 from .policy import ZPolicy, theta_to_ba
 
-if TYPE_CHECKING:  # python-control is the optional `analysis` extra, imported by ZPolicy.to_tf only
+# python-control is the optional `analysis` extra, imported by ZPolicy.to_tf only; scipy.signal is slow to
+# import, imported by ZPolicy.to_dlti when called
+if TYPE_CHECKING:
     import control
+    from scipy import signal
 
 __all__ = ["FORMAT", "PolicyRecord", "policy_record", "plant_hash", "to_json", "from_json", "write", "read"]
 

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import optimize
 
 from .controllers import SumController
 from .plants.base import Plant
@@ -143,6 +142,8 @@ def best_static_gain(plant: CartPole, start: ArrayLike, horizon: int, bounds: Ar
     Eq. 67 of the paper (reward and target region); R. Storn and K. Price,
     "Differential evolution", J. Global Optimization 11, 341-359, 1997.
     """
+    from scipy import optimize
+
     start = _check_start(start)
     horizon = _check_count(horizon, "horizon", 1)
     maxiter = _check_count(maxiter, "maxiter", 0)

@@ -225,7 +225,10 @@ class Experiment:
                 "steps": end + 1 if end < horizon else horizon}
 
     def start_distribution(self):
-        """``sampler(rng, n) -> (n, start_dim)``: where a learner with ``trial_starts: distribution`` starts its trials."""
+        """Where a learner with ``trial_starts: distribution`` starts its trials.
+
+        ``sampler(rng, n) -> (n, start_dim)``.
+        """
         raise NotImplementedError
 
     def linearisation(self, learner: LearnerConfig):

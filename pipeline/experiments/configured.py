@@ -116,7 +116,8 @@ class ViewConfig:
     def __post_init__(self):
         need(len(self.lookat) == 3 and finite(*self.lookat), "lookat", "three finite coordinates", self.lookat)
         need(finite(self.distance) and self.distance > 0, "distance", "finite and > 0", self.distance)
-        need(finite(self.azimuth, self.elevation), "azimuth", "finite (and elevation too)", [self.azimuth, self.elevation])
+        need(finite(self.azimuth, self.elevation), "azimuth", "finite (and elevation too)",
+             [self.azimuth, self.elevation])
 
     def camera(self):
         cam = mujoco.MjvCamera()
@@ -187,7 +188,8 @@ class ConfiguredConfig:
              f"plant.inputs: {', '.join(self.plant.inputs)})", self.policy.degrees)
         if self.demo.kind == "pd":
             need(len(self.demo.gains) == k, "demo.gains", f"{k} [kp, kd] pairs (one per input)", self.demo.gains)
-        for key, axis in (("analyse.roa.first", self.analyse.roa.first), ("analyse.roa.second", self.analyse.roa.second)):
+        for key, axis in (("analyse.roa.first", self.analyse.roa.first),
+                          ("analyse.roa.second", self.analyse.roa.second)):
             need(axis.coordinate < len(self.train.start), f"{key}.coordinate",
                  f"an index into train.start ({len(self.train.start)} values)", axis.coordinate)
         if self.gym.env_id is not None:
@@ -242,7 +244,8 @@ class ConfiguredExperiment(Experiment):
 
     @property
     def input_names(self) -> tuple:
-        return tuple(f"e{i + 1} = {inp.reference} - {inp.quantity}" for i, inp in enumerate(self.cfg.plant.inputs.values()))
+        return tuple(f"e{i + 1} = {inp.reference} - {inp.quantity}"
+                     for i, inp in enumerate(self.cfg.plant.inputs.values()))
 
     def make_plant(self) -> ModelPlant:
         return ModelPlant(self.cfg.plant)  # its names and the starts were checked with the config

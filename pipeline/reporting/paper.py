@@ -30,7 +30,8 @@ def statistics_section(cp: dict, rb: dict) -> list:
         lambda st, m: (f"{st['trials_to_reach_median']:.0f} ({st['trials_to_reach_min']}-{st['trials_to_reach_max']})"
                        if st["runs_reaching_threshold"] else "never"))
     row("trials until within 10% of the final reward, median (min-max)",
-        lambda st, m: f"{st['trials_to_settle_median']:.0f} ({st['trials_to_settle_min']}-{st['trials_to_settle_max']})")
+        lambda st, m: (f"{st['trials_to_settle_median']:.0f} "
+                       f"({st['trials_to_settle_min']}-{st['trials_to_settle_max']})"))
     out = ["Every learner's runs, from the final noise-free evaluation after the last update; trials count "
            "updates x trials per update (the evaluation episodes not included, as in the paper's 5800).", ""]
     out += rows + [""]
@@ -115,7 +116,8 @@ def analysis_section(an: dict) -> list:
                    f"fail; of the stable ones, {lh['linearly_stable_finals_failing']} fail.")
     for group, m in an["margins"].items():
         def pick(key, digits=3):
-            return _range(m[key], digits) if key in m else "n/a"
+            # only called below, in this same iteration: no late binding
+            return _range(m[key], digits) if key in m else "n/a"  # noqa: B023
 
         out.append(f"- Margins at the plant input, {group}: the loop gain may be scaled from "
                    f"{pick('gain_margin_lower')} to {pick('gain_margin_upper')} before instability; phase margin "
@@ -136,8 +138,9 @@ def analysis_section(an: dict) -> list:
         if reference and "median" in st["step_norm"] and "max" in st["along_imitation_direction"]:
             out.append(f"  Against the imitation's distance to instability ({reference:.3g}): the median {v} step is "
                        f"{st['step_norm']['median'] / reference:.2g} times it, the largest "
-                       f"{st['step_norm']['max'] / reference:.2g} times; along the imitation's most sensitive direction "
-                       f"the largest step component is {st['along_imitation_direction']['max'] / reference:.2g} times it.")
+                       f"{st['step_norm']['max'] / reference:.2g} times; along the imitation's most sensitive "
+                       f"direction the largest step component is "
+                       f"{st['along_imitation_direction']['max'] / reference:.2g} times it.")
     roa = an["region_of_attraction"]
     fractions = ", ".join(f"{k} {v:.0%}" for k, v in roa["fraction"].items())
     out += [f"- Region of attraction ({roa['grid'][0]} x {roa['grid'][1]} starts): {fractions} of the grid.", "",
@@ -241,7 +244,8 @@ def comparison_section(cp: dict, rb: dict, params: dict) -> list:
          "the rules are defined below the table"),
         ("Robot: ball kept", "still keeps the ball",
          "capture rate " + "; ".join(f"{name} {_fmt(rb['capture_rate_initial' + sfx], 2)} -> "
-                                     f"{_fmt(rb['capture_rate_final' + sfx], 2)}" for name, sfx in _robot_rules(rb, own))
+                                     f"{_fmt(rb['capture_rate_final' + sfx], 2)}"
+                                     for name, sfx in _robot_rules(rb, own))
          + (f"; kept after capture {_fmt(rb['kept_rate_initial'], 2)} -> {_fmt(rb['kept_rate_final'], 2)}"
             if "kept_rate_final" in rb else "")
          + (f"; without the line search captured {_fmt(nls['capture_rate_final'], 2)}" if nls else ""),
@@ -283,15 +287,16 @@ def figures_section(params: dict) -> list:
     """Figures 3-5 with their captions (the robot's sensor noise from its params)."""
     noise = params.get("robot", {}).get("plant", {})
     return ["![Figure 3](figures/fig3.png)", "",
-            "Figure 3: evaluation reward against parameter update, mean +- std over the runs (light band, the paper's), "
-            "the 95% bootstrap interval of the mean (dark band), the worst run dotted.",
+            "Figure 3: evaluation reward against parameter update, mean +- std over the runs "
+            "(light band, the paper's), the 95% bootstrap interval of the mean (dark band), the worst run dotted.",
             "", "![Figure 4](figures/fig4.png)", "",
             "Figure 4: commanded speed against estimated ball distance: the demonstration (red), the initial imitation "
             "(green) and the optimised policy (blue). The estimated distance is what the controller sees, the true "
             f"gap between bumper face and ball plus the sensor noise (Gaussian of {noise['sensor_noise_std']:g} m, and "
             f"with probability {noise['outlier_probability']:g} per step an outlier of up to "
             f"+-{noise['outlier_magnitude']:g} m), so near the ball it dips below zero; the true gap itself is "
-            "slightly negative while the soft contact is compressed.", "", "![Figure 4 against time](figures/fig4_time.png)", "",
+            "slightly negative while the soft contact is compressed.", "",
+            "![Figure 4 against time](figures/fig4_time.png)", "",
             "Figure 4 against time: the same three trials, commanded speed (top) and estimated distance (bottom) "
             "over time; each ends at its capture.", "", "![Figure 5](figures/fig5.png)", "",
             "Figure 5: mean trial reward over the updates, every seed thin, mean +- std bold.", ""]

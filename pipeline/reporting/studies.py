@@ -66,7 +66,8 @@ def robust_section(root, unregularised: dict) -> list:
         if arm["learner"]["alpha"] == 0 and arm["learner"].get("certify"):
             a, b = wilson(s["collapsed"], s["runs"]), wilson(unregularised["runs_collapsed"], runs)
             collapse.append(f"- Does the certified step replace the regulariser? `{name}` (alpha = 0): "
-                            f"{s['collapsed']}/{s['runs']} runs collapsed (Wilson 95% {a['ci_low']:.2f}-{a['ci_high']:.2f}), "
+                            f"{s['collapsed']}/{s['runs']} runs collapsed "
+                            f"(Wilson 95% {a['ci_low']:.2f}-{a['ci_high']:.2f}), "
                             f"against {unregularised['runs_collapsed']}/{runs} of the paper's unregularised learner "
                             f"({b['ci_low']:.2f}-{b['ci_high']:.2f}).")
     return (["Learners that use the control analysis while they learn (issue 22): the certified step (each step "

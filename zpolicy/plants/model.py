@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 from functools import cached_property
 from importlib import resources
 from pathlib import Path
-from typing import Any, Dict, List, NamedTuple, Optional
+from typing import Dict, List, NamedTuple, Optional
 
 import mujoco
 import numpy as np
@@ -391,7 +391,8 @@ class ModelPlant(MujocoPlant):
         self.target_bounds = _bounds(params.target.values())
         self.penalty_weights = np.array([p.weight for p in params.reward.penalties.values()])
         self.penalty_refs = np.array([p.reference for p in params.reward.penalties.values()])
-        self.fields = sorted({f for r in (self.inputs, self.failure, self.target, self.penalties) for f, _ in r.columns})
+        self.fields = sorted({f for r in (self.inputs, self.failure, self.target, self.penalties)
+                              for f, _ in r.columns})
         params.start.centre(m)  # the start point's sizes, checked before any batch
 
     @staticmethod

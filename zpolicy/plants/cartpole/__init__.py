@@ -119,14 +119,14 @@ def analytic_accelerations(params: CartPoleParams, x_dot: ArrayLike, angle: Arra
     -------
     x_ddot, angle_ddot : ndarray
     """
-    m, M, l, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
+    m, M, half_length, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
     s, c = np.sin(angle), np.cos(angle)
     f = np.clip(force, -params.force_max, params.force_max) - params.cart_damping * x_dot
     tau = -params.pole_damping * angle_dot
     # Mass matrix [[M+m, m l c], [m l c, 4/3 m l^2]] and generalised forces.
-    m11, m12, m22 = M + m, m * l * c, (4.0 / 3.0) * m * l**2
-    q1 = f + m * l * angle_dot**2 * s
-    q2 = m * g * l * s + tau
+    m11, m12, m22 = M + m, m * half_length * c, (4.0 / 3.0) * m * half_length**2
+    q1 = f + m * half_length * angle_dot**2 * s
+    q2 = m * g * half_length * s + tau
     det = m11 * m22 - m12**2
     return (m22 * q1 - m12 * q2) / det, (m11 * q2 - m12 * q1) / det
 
@@ -267,14 +267,14 @@ def linearise(params: CartPoleParams) -> tuple[np.ndarray, np.ndarray]:
     A : ndarray, shape (4, 4)
     B : ndarray, shape (4, 1)
     """
-    m, M, l, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
-    m11, m12, m22 = M + m, m * l, (4.0 / 3.0) * m * l**2
+    m, M, half_length, g = params.mass_pole, params.mass_cart, params.half_length, params.gravity
+    m11, m12, m22 = M + m, m * half_length, (4.0 / 3.0) * m * half_length**2
     det = m11 * m22 - m12**2
     A = np.zeros((4, 4))
     A[0, 2] = A[1, 3] = 1.0
     # d(accelerations)/d(angle, x_dot, angle_dot, force) of analytic_accelerations at rest
-    A[2, 1] = -m12 * m * g * l / det
-    A[3, 1] = m11 * m * g * l / det
+    A[2, 1] = -m12 * m * g * half_length / det
+    A[3, 1] = m11 * m * g * half_length / det
     A[2, 2] = -m22 * params.cart_damping / det
     A[3, 2] = m12 * params.cart_damping / det
     A[2, 3] = m12 * params.pole_damping / det
@@ -341,7 +341,7 @@ def state_feedback_episodes(plant: CartPole, K: ArrayLike, starts: ArrayLike,
     total = np.zeros(n)
     active = np.ones(n, dtype=bool)
     final = np.zeros((n, 4))
-    for t in range(horizon):
+    for _t in range(horizon):
         # per row: row i's gain on row i's state, not the (N, N) matrix of every gain on every state
         u = -np.einsum("ij,ij->i", batch.state(), K) if per_row else -(batch.state() @ K.T)[:, 0]
         batch.apply(np.where(active, u, 0.0))
