@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test test-fast lint repro smoke bench params diff clean studies robust timings
+.PHONY: all setup test test-fast lint repro smoke bench params diff clean studies robust timings docs
 
 all: test
 
@@ -48,6 +48,9 @@ params: setup  ## recompose params.yaml from conf/
 smoke: setup  ## rerun the smoke pipeline in a temporary copy and rewrite reports/smoke/ (commit it)
 	$(BIN)/python ci/smoke.py update
 
+docs: setup  ## build the documentation site into site/ (mkdocs, strict, offline; open site/index.html)
+	NO_MKDOCS_2_WARNING=1 $(BIN)/mkdocs build --strict --site-dir site
+
 BASE ?= HEAD
 HEAD ?=
 diff: setup  ## params, metrics and figures of BASE=<rev> against HEAD=<rev> (default: the working tree)
@@ -57,7 +60,7 @@ bench: setup  ## training loop vs bare MuJoCo stepping: interleaved CPU-time rat
 	$(BIN)/python -m pipeline.bench
 
 clean:
-	rm -rf $(VENV) $(VENV)-tools outputs multirun logs
+	rm -rf $(VENV) $(VENV)-tools outputs multirun logs site
 
 STUDIES ?= trials sigma degree estimator step regulariser
 studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `make robust`) and rewrite reports/studies/ (commit it)

@@ -1,6 +1,6 @@
 # Root of the composition. `python -m pipeline.compose` writes it to params.yaml,
 # which DVC tracks; `dvc exp run -S key=value` composes it with DVC's Hydra mode.
-# Every key is documented in README.md ("Configuration reference").
+# Every key is documented in docs/configuration.md (generated from the schemas and these comments).
 defaults:
   - experiment@cartpole: cartpole
   - experiment@robot: robot
@@ -10,17 +10,20 @@ defaults:
   - override hydra/help: zpolicy
   - _self_
 
-seed: 0          # root seed; learning run i draws from SeedSequence(seed, spawn_key=(i,)) (zpolicy.streams)
+# root seed, int >= 0: learning run i draws from SeedSequence(seed, spawn_key=(i,)), split into exploration, sensor
+# and line-search streams; the demonstration, the noise-seeded evaluation and the imitation's closed-loop check
+# have their own named streams (zpolicy.streams). Adding runs or workers never changes a run's numbers.
+seed: 0
 workers: 2       # processes for the training stages (one MuJoCo thread each)
 progress: true   # progress bars on long stages (shown on a terminal only)
 exp: cartpole    # which experiment a stage runs (a module of pipeline/experiments/)
-variant: null    # which of <exp>.learners the train stage trains; null: the first one
+variant: null    # which of <exp>.learners train trains and evaluate evaluates, and the target of the learner. shorthand; null: the first one (dvc.yaml passes reg, unreg, enac)
 in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null: none (hand runs)
 out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
 timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
-resume: false    # with -m and an existing hydra.sweep.dir: keep the complete jobs, rerun the others
+resume: false    # with -m and an existing hydra.sweep.dir started with the same overrides: keep the complete jobs, rerun the others; refused for a single run
 configured: {}     # filled by the experiments with no module of their own (conf/registry/configured.yaml): dvc.yaml's *_model stages run over its keys
-policy_file: null  # a policy file (train writes policies/run_<i>.json) that generalise/evaluate test instead of in_dir's learners
+policy_file: null  # a policy file (train writes policies/run_<i>.json) that a hand run of generalise/evaluate tests instead of in_dir's learners; refused if made for another experiment, degrees, exploration mode or plant
 
 hydra:
   run:

@@ -62,8 +62,8 @@ def typed(cls, node, path: str):
         raise ConfigError(f"{path}.{unknown[0]} is not a config key; {path} has: {', '.join(names)}")
     missing = [n for n in names if n not in node]
     if missing:
-        raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see README, "
-                          "\"Configuration reference\")")
+        raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see "
+                          "docs/configuration.md)")
     nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])]
     flat = [n for n in names if n not in nested]
     # a mapping of dataclasses may be empty where the schema's own default is (default_factory=dict)
@@ -193,7 +193,7 @@ class TrainConfig:
 
 @dataclass
 class RunConfig:
-    """The top-level keys: what to run and where (see README, "Configuration reference")."""
+    """The top-level keys: what to run and where (see docs/configuration.md)."""
 
     seed: int
     workers: int

@@ -1,6 +1,6 @@
 """Stage `demonstrate`: one demonstration trajectory, split into (e_i, u_i) per sample controller.
 
-Writes ``demo.npz`` (schema in README, "Data files": ``e`` (H, k) controller inputs,
+Writes ``demo.npz`` (schema in docs/reproducing.md, "Data files": ``e`` (H, k) controller inputs,
 ``u_parts`` (H, k) each sample controller's own output, ``u`` (H,) applied control,
 ``reward``, ``alive``, ``t`` and the experiment's own traces) and ``demo.json`` (its summary).
 """

@@ -1,4 +1,4 @@
-"""Stage `media`: short clips of the learned controllers for the README and the report (``media/``).
+"""Stage `media`: short clips of the learned controllers for the README, the docs and the report (``media/``).
 
 Each experiment names its clips (``Experiment.clips``: clip stem -> panels side by side): the
 cart-pole's imitation beside the best regularised run's final policy (``cartpole_reg.gif``) and

@@ -90,10 +90,10 @@ def test_play_falls_back_to_the_free_camera(tmp_path):
     assert gif.stat().st_size > 0
 
 
-def test_the_readme_shows_a_whole_plant_file_as_it_is():
-    # "Adding a plant by configuration" shows conf/experiment/inverted_pendulum.yaml in full: the copy is the file
-    readme = (ROOT / "README.md").read_text()
-    section = readme[readme.index("## Adding a plant by configuration"):]
+def test_the_docs_show_a_whole_plant_file_as_it_is():
+    # docs/adding-a-plant.md shows conf/experiment/inverted_pendulum.yaml in full: the copy is the file
+    page = (ROOT / "docs" / "adding-a-plant.md").read_text()
+    section = page[page.index("# Adding a plant by configuration"):]
     section = section[:section.index("\n## ", 1)]
     blocks = section.split("```yaml\n")[1:]
     assert len(blocks) == 1, "the section shows one YAML file"

@@ -1,9 +1,9 @@
-"""``examples/own_plant.py`` runs and prints what the README shows; the README's copy of it is the file.
+"""``examples/own_plant.py`` runs and prints what the docs show; the page's copy of it is the file.
 
-The README section "Use the library on your own plant" shows the example's code and its output. The
+The section "Use the library on your own plant" of ``docs/library.md`` shows the example's code and its output. The
 output is not an oracle of the library (the estimators are checked against lstsq and finite
 differences elsewhere); these tests keep the documentation true: the script runs from a clean
-interpreter, prints the lines below, and the README's code block is the script, character for character.
+interpreter, prints the lines below, and the page's code block is the script, character for character.
 """
 
 from __future__ import annotations
@@ -15,10 +15,10 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "own_plant.py"
-README = ROOT / "README.md"
+PAGE = ROOT / "docs" / "library.md"
 HEADING = "## Use the library on your own plant"
 
-# What the README says the example prints (its ```text block under HEADING).
+# What the page says the example prints (its ```text block under HEADING).
 EXPECTED_OUTPUT = [
     "imitation: rank 5, rms 0.010, stable True",
     "eNAC: |gradient| = 1106, lam = 3.2e-25, rank 5",
@@ -26,9 +26,12 @@ EXPECTED_OUTPUT = [
 ]
 
 
-def readme_section() -> str | None:
-    """The README's text from HEADING up to the next ``## `` heading, or None if HEADING is absent."""
-    text = README.read_text()
+def page_section() -> str | None:
+    """The page's text from HEADING up to the next ``## `` heading, or None if HEADING is absent.
+
+    A missing page is an error (FileNotFoundError), not a skip.
+    """
+    text = PAGE.read_text()
     lines = text.splitlines()
     if HEADING not in lines:
         return None
@@ -42,15 +45,15 @@ def fenced_blocks(section: str, language: str) -> list[str]:
     return re.findall(rf"^```{language}\n(.*?)^```$", section, flags=re.DOTALL | re.MULTILINE)
 
 
-def test_the_example_runs_and_prints_what_the_readme_shows():
+def test_the_example_runs_and_prints_what_the_page_shows():
     res = subprocess.run([sys.executable, str(EXAMPLE)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, f"{EXAMPLE.name} exited {res.returncode}:\n{res.stderr[-3000:]}"
     assert res.stdout.splitlines() == EXPECTED_OUTPUT, res.stdout
 
 
-def test_the_readme_shows_the_example_as_it_is():
-    section = readme_section()
-    assert section is not None, f"README.md has no heading {HEADING!r}: the example it shows is gone"
+def test_the_page_shows_the_example_as_it_is():
+    section = page_section()
+    assert section is not None, f"{PAGE.relative_to(ROOT)} has no heading {HEADING!r}: the example it shows is gone"
     code = fenced_blocks(section, "python")
     assert code, f"no ```python block under {HEADING!r}"
     assert code[0] == EXAMPLE.read_text(), f"the first ```python block under {HEADING!r} differs from {EXAMPLE}"

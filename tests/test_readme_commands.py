@@ -1,12 +1,15 @@
-"""The README's ``.venv/bin/...`` commands work as written, from a shell whose PATH lacks ``.venv/bin``.
+"""The ``.venv/bin/...`` commands of the docs work as written, from a shell whose PATH lacks ``.venv/bin``.
+
+The pages are ``docs/**/*.md`` and ``README.md``; ``tests/test_docs.py`` checks that every code block of
+them is of a kind some test covers, and which.
 
 Item 7 of issue 10: ``.venv/bin/dvc repro`` failed without an activated environment (``python: not
 found`` or ``ModuleNotFoundError: omegaconf``), because the stage commands in ``dvc.yaml`` ran the
 ``python`` of the caller's PATH. Every command here runs with ``PATH=/usr/bin:/bin`` and a minimal
-environment (no VIRTUAL_ENV, no PYTHONPATH), from the repository root, as the README writes it.
+environment (no VIRTUAL_ENV, no PYTHONPATH), from the repository root, as the pages write it.
 
-Cheap commands run: the config-error examples (their output is compared with the README's), the
-``--validate`` check, ``--help`` of the other stages the README names, and, in a temporary copy of
+Cheap commands run: the config-error examples (their output is compared with the page's), the
+``--validate`` check, ``--help`` of the other stages the pages name, and, in a temporary copy of
 the repository, the smoke composition, every stage command as DVC expands it and a real
 ``dvc repro`` of one cheap stage. Expensive ones (training, sweeps, the whole pipeline) are only
 checked for an executable and a module that exist; the whole smoke pipeline runs the same way in
@@ -26,7 +29,7 @@ import pytest
 from conftest import copy_worktree
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
+PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 VENV_COMMAND = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+")  # an executable of the environment, named
 STARTS_WITH_ONE = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+(\s|$)")  # a command (not prose like `.venv/bin/...`)
 PLACEHOLDER = re.compile(r"\s*\[[A-Z_]+\]")  # usage notation such as `--validate [FILE]`
@@ -41,9 +44,10 @@ def bare_env() -> dict:
 def readme_commands(text: str) -> list[dict]:
     """Every command of ``text`` that starts with ``.venv/bin/``, as written.
 
-    Found in inline code (`` `...` ``), in indented code blocks (``\\`` continuations joined) and
-    after a ``$ `` prompt in fenced blocks; ``a && b`` gives two commands. Each is a dict with
-    ``cmd`` and, for a ``$ `` line, ``output``: the lines the README shows up to the next prompt.
+    Found in inline code (`` `...` ``), in indented code blocks and lines of fenced blocks that start
+    with it (``\\`` continuations joined), and after a ``$ `` prompt in fenced blocks; ``a && b`` gives
+    two commands. Each is a dict with ``cmd`` and, for a ``$ `` line, ``output``: the lines the page
+    shows up to the next prompt.
     """
     found = []
     for span in re.findall(r"`([^`\n]+)`", text):
@@ -63,7 +67,7 @@ def readme_commands(text: str) -> list[dict]:
                 i += 1
                 output.append(lines[i])
             found.append({"cmd": line[2:].strip(), "output": output})
-        elif not fenced and line.startswith("    .venv/bin/"):
+        elif line.startswith(".venv/bin/") if fenced else line.startswith("    .venv/bin/"):
             cmd = line.strip()
             while cmd.endswith("\\") and i + 1 < len(lines):
                 i += 1
@@ -75,7 +79,12 @@ def readme_commands(text: str) -> list[dict]:
     return found
 
 
-COMMANDS = readme_commands(README.read_text())
+def pages_text() -> str:
+    """Every page, one after the other."""
+    return "\n".join(page.read_text() for page in PAGES)
+
+
+COMMANDS = [c for page in PAGES for c in readme_commands(page.read_text())]
 
 
 def run(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.CompletedProcess:
@@ -91,7 +100,7 @@ def run_all(cmds: list[str], cwd: Path = ROOT) -> dict:
 
 
 def test_the_readme_commands_are_found():
-    """The extraction sees the README's commands (so the tests below check them, not an empty list)."""
+    """The extraction sees the pages' commands (so the tests below check them, not an empty list)."""
     cmds = [c["cmd"] for c in COMMANDS]
     for expected in (".venv/bin/dvc repro fig3", ".venv/bin/dvc repro",
                      ".venv/bin/python -m pipeline.compose profile=smoke",
@@ -100,9 +109,9 @@ def test_the_readme_commands_are_found():
                      ".venv/bin/python -m pipeline.aggregate multirun/studies/regulariser --name regulariser "
                      "--out outputs/sweeps",
                      ".venv/bin/python -m pipeline.study multirun/studies --out reports/studies --studies sigma"):
-        assert expected in cmds, f"{expected!r} not found among the README's commands: {cmds}"
-    # every `.venv/bin/...` the README mentions is one of them
-    mentioned = set(VENV_COMMAND.findall(README.read_text()))
+        assert expected in cmds, f"{expected!r} not found among the pages' commands: {cmds}"
+    # every `.venv/bin/...` the pages mention is one of them
+    mentioned = set(VENV_COMMAND.findall(pages_text()))
     assert mentioned <= {shlex.split(c)[0] for c in cmds}
 
 
@@ -118,7 +127,7 @@ def test_executable_and_module_exist(cmd):
 
 @pytest.mark.slow
 def test_config_error_examples_print_what_the_readme_shows():
-    """The README's ``$ .venv/bin/python -m pipeline.train ...`` examples: exit status 2, its line on stderr."""
+    """The pages' ``$ .venv/bin/python -m pipeline.train ...`` examples: exit status 2, its line on stderr."""
     examples = [c for c in COMMANDS if "output" in c]
     assert len(examples) >= 3, examples
     results = run_all([c["cmd"] for c in examples])
@@ -130,7 +139,7 @@ def test_config_error_examples_print_what_the_readme_shows():
 
 @pytest.mark.slow
 def test_cheap_commands_run():
-    """``compose --validate`` runs as written; the stages the README runs by hand answer ``--help``."""
+    """``compose --validate`` runs as written; the stages the pages run by hand answer ``--help``."""
     modules = sorted({shlex.split(c["cmd"])[2] for c in COMMANDS if " -m pipeline." in c["cmd"]})
     assert {"pipeline.compose", "pipeline.train", "pipeline.render", "pipeline.aggregate"} <= set(modules)
     # pipeline.train runs in the error examples above; every other module answers --help
@@ -151,12 +160,12 @@ def copy_of_the_repository(dest: Path) -> Path:
 
 @pytest.mark.slow
 def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
-    """In a copy: the README's smoke composition, then the stage commands as DVC expands them, then one stage.
+    """In a copy: the pages' smoke composition, then the stage commands as DVC expands them, then one stage.
 
     Every stage command must start with an interpreter that exists (none is looked up on PATH), and
-    ``.venv/bin/dvc repro anchor`` -- the README's single-stage form, on a stage that needs no
+    ``.venv/bin/dvc repro anchor`` -- the pages' single-stage form, on a stage that needs no
     upstream data and takes seconds -- must run and write its output. (``dvc repro --dry fig3`` cannot
-    stand in for the README's ``dvc repro fig3``: from nothing, DVC's dry run stops at the first stage
+    stand in for the pages' ``dvc repro fig3``: from nothing, DVC's dry run stops at the first stage
     whose inputs do not exist yet.)
     """
     repo = copy_of_the_repository(tmp_path / "repo")

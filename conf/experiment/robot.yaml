@@ -25,7 +25,7 @@ imitate:
   horizon: 300            # steps of the imitation's closed-loop check (10 s at 30 Hz)
 train:
   runs: 10                # seeds (the paper had one run)
-  start: [2.0]            # ball distance at the start, m (bumper to ball surface); also the demonstration's
+  start: [2.0]            # ball distance at the start, m (bumper to ball surface), >= 0, with the centre distance below plant.lose_distance; also the demonstration's
 evaluate:
   trials: 20              # noise-seeded evaluation episodes per run, before and after learning
   horizon: 300            # steps per evaluation episode

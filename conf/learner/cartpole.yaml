@@ -2,19 +2,19 @@
 trials_per_update: 29     # ceil(1.5 * 19)
 updates: 200
 horizon: 500              # 10 s at 50 Hz
-estimator: enac
+estimator: enac           # enac or reinforce
 baseline: constant        # Listing 1
 alpha: 0.01               # eq. 65
-regulariser: paper        # lam = alpha / (det F + 1)
+regulariser: paper        # lam = alpha / (det F + 1); also fixed, trace or pinv (docs: the paper's choices)
 step_rule: fixed
 learning_rate: 0.005
 step_size: fixed
 max_step: 0.0
 guard: "off"
-guard_margin: 0.0
-guard_halvings: 4
-line_search_scales: [0.5, 1.0, 2.0]
-line_search_trials: 4
+guard_margin: 0.0         # poles must stay inside radius 1 - margin, in [0, 1)
+guard_halvings: 4         # halvings tried by the guard shrink
+line_search_scales: [0.5, 1.0, 2.0]   # step scales tried by step_rule line_search
+line_search_trials: 4     # rollouts per scale
 certify: false            # certified step (off: the paper); see zpolicy.learn.LearnerConfig
 rho_max: 1.0              # with certify: the new policy's linearised closed loop needs spectral radius <= rho_max
 disk_min: 0.0             # ... and disk margin alpha >= disk_min (0: not checked)

@@ -3,7 +3,7 @@ app_name: ${hydra.job.name}
 header: |
   ${hydra.help.app_name}: a stage of the zpolicy pipeline (z-policies imitated, then improved by eNAC).
 footer: |
-  Configuration reference: README.md. Hydra's own flags: --hydra-help.
+  Configuration reference: docs/configuration.md (make docs). Hydra's own flags: --hydra-help.
 template: |
   ${hydra.help.header}
   Run by `dvc repro`, a stage reads params.yaml and the folders dvc.yaml gives it. Run by hand,
