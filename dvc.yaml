@@ -31,12 +31,14 @@ stages:
       deps:
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/demonstrate.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/metrics.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
@@ -48,17 +50,21 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -79,12 +85,14 @@ stages:
         - data/${item.experiment}/demo.npz
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/imitate.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/metrics.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
@@ -96,17 +104,21 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -131,11 +143,13 @@ stages:
         - data/${item.experiment}/initial.json
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/metrics.py
         - pipeline/numerics.py
         - pipeline/train.py
@@ -148,18 +162,22 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/policy_file.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -177,11 +195,13 @@ stages:
       - pipeline/__init__.py
       - pipeline/anchor.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - zpolicy/__init__.py
@@ -193,18 +213,22 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -221,12 +245,14 @@ stages:
       - data/cartpole/train/unreg
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/generalise.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - zpolicy/__init__.py
@@ -238,18 +264,22 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -273,12 +303,14 @@ stages:
         - data/${item.experiment}/train/${item.variant}
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/evaluate.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/metrics.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
@@ -290,17 +322,21 @@ stages:
         - zpolicy/demonstrators.py
         - zpolicy/estimators.py
         - zpolicy/exploration.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/${item.plant}
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -324,11 +360,13 @@ stages:
       - pipeline/analyse.py
       - pipeline/analysis.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - zpolicy/__init__.py
@@ -341,18 +379,22 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - cartpole.plant
@@ -376,12 +418,14 @@ stages:
       - data/cartpole/train/unreg
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/figures.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/render_analysis.py
@@ -394,18 +438,22 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -433,11 +481,13 @@ stages:
       - data/cartpole/generalise.json
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/references.py
@@ -450,19 +500,23 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/references.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -485,11 +539,13 @@ stages:
       - data/cartpole/train/unreg
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/media.py
       - pipeline/metrics.py
       - pipeline/numerics.py
@@ -502,19 +558,23 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/cartpole/cartpole.xml
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/render.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -535,11 +595,13 @@ stages:
       - data/robot/train/enac
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/robot.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/media.py
       - pipeline/metrics.py
       - pipeline/numerics.py
@@ -552,20 +614,24 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/render.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -588,12 +654,15 @@ stages:
       - data/cartpole/demo.json
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
+      - pipeline/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/figures.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/render.py
@@ -607,17 +676,21 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -644,12 +717,14 @@ stages:
       - data/robot/initial.json
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/robot.py
       - pipeline/figures.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/render.py
@@ -663,19 +738,23 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
       - zpolicy/plants/ball_interception/model.py
       - zpolicy/plants/base.py
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -711,12 +790,15 @@ stages:
       - reports/studies           # committed by `make studies`, never run by dvc repro
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
+      - pipeline/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/experiments/robot.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/metrics.py
       - pipeline/numerics.py
       - pipeline/report.py
@@ -739,11 +821,13 @@ stages:
       - zpolicy/demonstrators.py
       - zpolicy/estimators.py
       - zpolicy/exploration.py
+      - zpolicy/history.py
       - zpolicy/imitation.py
       - zpolicy/learn.py
       - zpolicy/learner_config.py
       - zpolicy/lifeline.py
       - zpolicy/linearise.py
+      - zpolicy/parallel.py
       - zpolicy/plants/__init__.py
       - zpolicy/plants/ball_interception/__init__.py
       - zpolicy/plants/ball_interception/ball_interception.xml
@@ -751,8 +835,10 @@ stages:
       - zpolicy/plants/base.py
       - zpolicy/plants/cartpole/__init__.py
       - zpolicy/plants/model.py
+      - zpolicy/plants/model_params.py
       - zpolicy/policy.py
       - zpolicy/rollout.py
+      - zpolicy/step_rules.py
       - zpolicy/streams.py
     params:
       - seed
@@ -772,14 +858,17 @@ stages:
     do:
       cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/demonstrate.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -791,16 +880,20 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -815,15 +908,18 @@ stages:
     do:
       cmd: ${python} -m pipeline.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.npz
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/imitate.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -835,16 +931,20 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -860,14 +960,17 @@ stages:
     do:
       cmd: ${python} -m pipeline.train ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}/train
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/metrics.py
         - pipeline/numerics.py
         - pipeline/train.py
@@ -881,17 +984,21 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/policy_file.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -909,17 +1016,20 @@ stages:
     do:
       cmd: ${python} -m pipeline.analyse_model ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.json
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/analyse_model.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -932,16 +1042,20 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -957,16 +1071,19 @@ stages:
     do:
       cmd: ${python} -m pipeline.score ${app} exp=${key} in_dir=data/${key} out_dir=data/gym/${key}
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.json
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/numerics.py
         - pipeline/score.py
         - zpolicy/__init__.py
@@ -979,17 +1096,21 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/policy_file.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -1006,15 +1127,18 @@ stages:
     do:
       cmd: ${python} -m pipeline.media ${app} exp=${key} in_dir=data/${key} out_dir=reports
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/media.py
         - pipeline/numerics.py
         - zpolicy/__init__.py
@@ -1027,17 +1151,21 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/render.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -1054,15 +1182,18 @@ stages:
     do:
       cmd: ${python} -m pipeline.render ${app} exp=${key} in_dir=data/${key} out_dir=reports
       deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/app.py
+        - pipeline/composition.py
         - pipeline/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/figures.py
         - pipeline/io.py
+        - pipeline/jobs.py
         - pipeline/numerics.py
         - pipeline/render.py
         - zpolicy/__init__.py
@@ -1075,16 +1206,20 @@ stages:
         - zpolicy/estimators.py
         - zpolicy/exploration.py
         - zpolicy/gym.py
+        - zpolicy/history.py
         - zpolicy/imitation.py
         - zpolicy/learn.py
         - zpolicy/learner_config.py
         - zpolicy/lifeline.py
         - zpolicy/linearise.py
+        - zpolicy/parallel.py
         - zpolicy/plants/__init__.py
         - zpolicy/plants/base.py
         - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
         - zpolicy/policy.py
         - zpolicy/rollout.py
+        - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
         - seed
@@ -1100,10 +1235,12 @@ stages:
       - data/gym
       - pipeline/__init__.py
       - pipeline/app.py
+      - pipeline/composition.py
       - pipeline/config.py
       - pipeline/experiments/__init__.py
       - pipeline/gym_metrics.py
       - pipeline/io.py
+      - pipeline/jobs.py
       - pipeline/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py

@@ -182,7 +182,8 @@ def learner_statistics(eval_reward, horizon: int, trials_per_update: int) -> dic
     over the runs that reach it; ``runs_reaching_threshold`` says how many, and the three keys are
     absent when none does) and to stay within 10% of the final reward.
     """
-    from pipeline.stats import efficiency, wilson
+    from pipeline.efficiency import efficiency
+    from pipeline.stats import wilson
 
     ev = _as_runs_by_updates(eval_reward)
     n_collapsed = int(collapsed(ev, horizon).sum())

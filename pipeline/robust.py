@@ -82,7 +82,7 @@ def measure_policies(exp, thetas: np.ndarray) -> dict:
 
 def measure_arm(exp, history: dict, summary: dict, seed: int = 0) -> dict:
     """Every measure of one arm, per run and summarised (see the module docstring)."""
-    from pipeline import stats
+    from pipeline import efficiency, stats
     from pipeline.metrics import collapsed
 
     learner = summary["learner"]
@@ -91,7 +91,7 @@ def measure_arm(exp, history: dict, summary: dict, seed: int = 0) -> dict:
     per = measure_policies(exp, thetas)
     final = curves[:, -1]
     s = stats.summary(final, seed=seed)
-    reach = stats.efficiency(curves, THRESHOLD, int(learner["trials_per_update"]))["reach"]
+    reach = efficiency.efficiency(curves, THRESHOLD, int(learner["trials_per_update"]))["reach"]
     reached = [v for v in reach["per_run"] if v is not None]
     runs = int(curves.shape[0])
     return {

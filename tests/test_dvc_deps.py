@@ -151,8 +151,10 @@ def test_every_data_file_a_stage_opens_is_inside_one_of_its_deps(probed):
     for name, stage in stages.items():
         outs = [o.def_path for o in stage.outs]
         deps = _deps(stage)
+        # the environment's files are not inputs, except a model an installed package ships (gymnasium's MJCF)
         opened = {p for p in _rel(repo, records[name]["opened"])
-                  if not p.startswith((*CODE, ".venv/", ".git/", ".dvc/")) and p not in NOT_INPUTS}
+                  if not p.startswith((*CODE, ".git/", ".dvc/")) and p not in NOT_INPUTS
+                  and not (p.startswith(".venv/") and not p.endswith(".xml"))}
         inside = lambda p, roots: any(p == r or p.startswith(r.rstrip("/") + "/") for r in roots)  # noqa: E731
         missing = sorted(p for p in opened if not inside(p, deps) and not inside(p, outs))
         if missing:

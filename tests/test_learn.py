@@ -7,7 +7,8 @@ from scipy import signal
 
 from zpolicy import SumController, streams
 from zpolicy.demonstrators import pd_sample_controllers
-from zpolicy.learn import GuardEvent, History, LearnerConfig, propose_step, seed_streams, train, train_parallel
+from zpolicy.learn import GuardEvent, History, LearnerConfig, propose_step, seed_streams, train
+from zpolicy.parallel import train_parallel
 from zpolicy.policy import theta_to_ba
 from zpolicy.rollout import evaluate, rollout
 

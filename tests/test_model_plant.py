@@ -194,3 +194,51 @@ def test_lqr_split_and_lqg_balance_the_pendulum():
     with pytest.raises(ValueError, match="coordinates"):
         single = ModelPlant(pendulum(inputs={"angle": Input("qpos:hinge")}))
         lqr_pd_gains(linearise_plant(single), [1.0, 10.0, 0.1, 0.1], 1.0)
+
+
+def test_the_cartpole_on_the_generic_plant_is_bit_for_bit_given_its_exact_mjcf(tmp_path):
+    """The paper's cart-pole as a configured plant gives CartPole's bits (issue 21's measurement).
+
+    ``build_model`` writes the pole's inertia m (2l)^2 / 12 into the model; cartpole.xml holds it
+    rounded to 14 digits, so the generic plant, which compiles a file as it is, needs the file with
+    that value in full precision. Then every rollout and evaluation output is the same bytes (the
+    inputs up to the sign of zero: ``w - y`` against CartPole's ``-y``).
+    """
+    from zpolicy.controllers import SumController
+    from zpolicy.plants.cartpole import XML_PATH, discrete_lqr
+    from zpolicy.rollout import rollout
+
+    params = CartPoleParams()
+    inertia = params.mass_pole * (2 * params.half_length) ** 2 / 12.0
+    rounded = "0.0083333333333333 0.0083333333333333 1e-6"
+    text = XML_PATH.read_text()
+    assert rounded in text, "cartpole.xml's pole inertia changed: update this test"
+    exact = tmp_path / "cartpole_exact.xml"
+    exact.write_text(text.replace(rounded, f"{inertia!r} {inertia!r} 1e-6"))
+    generic = ModelPlant(ModelParams(
+        model=str(exact), actuator="force", substeps=1, ctrl_limits=[-params.force_max, params.force_max],
+        inputs={"x": Input("qpos:slider"), "angle": Input("qpos:hinge")},
+        failure={"x": Bound("qpos:slider", -params.x_limit, params.x_limit),
+                 "angle": Bound("qpos:hinge", -params.angle_limit, params.angle_limit)},
+        target={"x": Bound("qpos:slider", -params.target_x, params.target_x),
+                "angle": Bound("qpos:hinge", -params.target_angle, params.target_angle)},
+        reward=Reward("target"), start=StartDistribution(qpos=[0.5, 0.05])))
+    cartpole = CartPole(params)
+    # two PD laws from the full-state LQR (u = kp e + kd de/dt as degree-2 z-policies), a controller that balances
+    K, _ = discrete_lqr(params, [1000.0, 1000.0, 1.0, 1.0], 0.1)
+    K, dt = np.asarray(K, float).ravel(), cartpole.control_period
+    controller = SumController((2, 2), 2.0, "output")
+    theta = np.concatenate([[-K[i + 2] / dt, K[i] + K[i + 2] / dt, 0.0] for i in (0, 1)])
+    starts = np.array([(x, a) for a in np.linspace(-0.1, 0.1, 6) for x in np.linspace(-1.0, 1.0, 11)])
+    runs = [evaluate(p, controller, np.repeat(theta[None], len(starts), 0), starts, 500) for p in (cartpole, generic)]
+    noise = np.random.default_rng(0).standard_normal((29, 500, 1)) * 2.0
+    runs += [rollout(p.batch(29), controller, np.repeat(theta[None], 29, 0), np.repeat([[0.5, 0.05]], 29, 0), 500,
+                     noise) for p in (cartpole, generic)]
+    for a, b in (runs[:2], runs[2:]):
+        assert int(a.alive.sum()) > 0.5 * a.alive.size, "the test controller should balance most episodes"
+        for field in ("u", "applied", "rewards", "alive", "end_step", "failed", "diverged", "final_state", "returns"):
+            x, y = getattr(a, field, None), getattr(b, field, None)
+            if x is None and y is None:
+                continue
+            assert np.asarray(x).tobytes() == np.asarray(y).tobytes(), field
+        assert np.array_equal(a.e, b.e), "e"  # equal values; -0.0 in CartPole where the generic plant has +0.0

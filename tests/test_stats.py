@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy import special, stats as sps
 
-from pipeline import stats
+from pipeline import efficiency, stats
 
 FEW = 999  # bootstrap resamples: enough for stable intervals, small enough for a fast suite
 
@@ -307,7 +307,7 @@ def test_curve_band_rejects_bad_curves(curves, match):
     ([-100.0, -80.0, -50.0, -60.0, -40.0], -10.0, None),
 ])
 def test_trials_to_reach(curve, threshold, expected):
-    assert stats.trials_to_reach(curve, threshold, trials_per_update=10) == expected
+    assert efficiency.trials_to_reach(curve, threshold, trials_per_update=10) == expected
 
 
 @pytest.mark.parametrize("curve, tolerance, expected", [
@@ -325,22 +325,22 @@ def test_trials_to_reach(curve, threshold, expected):
     ([0.0, 10.0, 20.0], 0.10, 2 * 7),
 ])
 def test_trials_to_settle(curve, tolerance, expected):
-    result = stats.trials_to_settle(curve, trials_per_update=7, tolerance=tolerance)
+    result = efficiency.trials_to_settle(curve, trials_per_update=7, tolerance=tolerance)
     assert result == expected
     assert type(result) is int
 
 
 def test_trials_to_settle_of_a_single_round_is_zero():
-    assert stats.trials_to_settle([-3.0], trials_per_update=5) == 0
+    assert efficiency.trials_to_settle([-3.0], trials_per_update=5) == 0
 
 
 @pytest.mark.parametrize("call, match", [
-    (lambda: stats.trials_to_reach([], 0.0, 1), "curve must hold at least one"),
-    (lambda: stats.trials_to_reach([0.0, np.nan], 0.0, 1), "1 non-finite"),
-    (lambda: stats.trials_to_reach([0.0], np.nan, 1), "threshold"),
-    (lambda: stats.trials_to_reach([0.0], 0.0, 0), "trials_per_update"),
-    (lambda: stats.trials_to_settle([0.0], 1.5), "trials_per_update"),
-    (lambda: stats.trials_to_settle([0.0], 1, tolerance=-0.1), "tolerance"),
+    (lambda: efficiency.trials_to_reach([], 0.0, 1), "curve must hold at least one"),
+    (lambda: efficiency.trials_to_reach([0.0, np.nan], 0.0, 1), "1 non-finite"),
+    (lambda: efficiency.trials_to_reach([0.0], np.nan, 1), "threshold"),
+    (lambda: efficiency.trials_to_reach([0.0], 0.0, 0), "trials_per_update"),
+    (lambda: efficiency.trials_to_settle([0.0], 1.5), "trials_per_update"),
+    (lambda: efficiency.trials_to_settle([0.0], 1, tolerance=-0.1), "tolerance"),
 ])
 def test_trials_reject_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
@@ -353,21 +353,21 @@ def test_efficiency_over_runs():
         [-100.0, -90.0, -80.0, -54.0],   # reaches at round 3, settles at round 3
         [-100.0, -90.0, -80.0, -80.0],   # never reaches, settles at round 2
     ])
-    e = stats.efficiency(curves, threshold=-55.0, trials_per_update=10)
+    e = efficiency.efficiency(curves, threshold=-55.0, trials_per_update=10)
     assert e["reach"] == {"per_run": [20, 30, None], "n_reached": 2, "median": 25.0, "min": 20, "max": 30}
     assert e["settle"] == {"per_run": [20, 30, 20], "median": 20.0, "min": 20, "max": 30}
     assert _all_finite_or_none(e)
 
 
 def test_efficiency_when_no_run_reaches():
-    e = stats.efficiency([[-100.0, -90.0], [-100.0, -95.0]], threshold=0.0, trials_per_update=4)
+    e = efficiency.efficiency([[-100.0, -90.0], [-100.0, -95.0]], threshold=0.0, trials_per_update=4)
     assert e["reach"] == {"per_run": [None, None], "n_reached": 0, "median": None, "min": None, "max": None}
     assert _all_finite_or_none(e)
 
 
 def test_efficiency_rejects_one_dimensional_curves():
     with pytest.raises(ValueError, match="curves must be a 2-D"):
-        stats.efficiency([-100.0, -50.0], threshold=-60.0, trials_per_update=1)
+        efficiency.efficiency([-100.0, -50.0], threshold=-60.0, trials_per_update=1)
 
 
 # ---------------------------------------------------------------------------------------

@@ -1,5 +1,9 @@
 """One policy-improvement loop for every experiment: rollouts -> scores -> estimator -> step rule.
 
+The loop and its line search are here; what a run records is :mod:`zpolicy.history`, the step
+rule and its stability guard :mod:`zpolicy.step_rules`, the seeds split over processes
+:func:`zpolicy.parallel.train_parallel`.
+
 Several independent learning experiments (seeds) run in lockstep: every round
 puts all exploring trials and one noise-free evaluation episode of every seed
 into one plant batch. Each seed has its own random streams, derived from the
@@ -9,14 +13,7 @@ so adding seeds or splitting them over processes never changes a seed's numbers.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
-import enum
-import multiprocessing as mp
-import os
-import signal  # the standard library's (SIGINT), not scipy.signal
-import threading
-from collections.abc import Callable, Iterable, Mapping
-from dataclasses import dataclass, fields
+from collections.abc import Callable, Iterable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -26,206 +23,32 @@ from . import streams as _streams
 from .certify import certify_step
 from .controllers import SumController
 from .estimators import enac, reinforce
+from .history import (
+    SKIPPED,
+    SKIPPED_DIVERGED,
+    SKIPPED_OVERFLOW,
+    SKIPPED_UNCERTIFIED,
+    Estimate,
+    GuardEvent,
+    History,
+    is_skipped,
+)
 from .learner_config import LearnerConfig
-from .lifeline import watch_parent
 from .plants.base import Plant
 from .rollout import rollout
+from .step_rules import propose_step
 
-if TYPE_CHECKING:  # python-control is slow to import: _worker imports it when it rebuilds a plant_ss
+if TYPE_CHECKING:  # python-control (slow to import) is only named in annotations here
     import control
 
-# LearnerConfig lives in its own module (the settings, validated once) and is part of this API.
-__all__ = ["LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams", "propose_step", "train",
-           "train_parallel"]
+# LearnerConfig (the settings, validated once), the history records (zpolicy.history) and the step rule
+# (zpolicy.step_rules) live in their own modules and are part of this API.
+__all__ = ["SKIPPED", "is_skipped", "LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams",
+           "propose_step", "train"]
 
-# History fields recorded per round (U+1 of them); the others are per update (U).
 # trial_starts(rng, n) -> (n, start_dim) start rows (a configured plant's start_states, say)
 StartSampler = Callable[[np.random.Generator, int], np.ndarray]
 
-_ROUND_FIELDS = ("theta", "trial_reward", "eval_reward", "trial_failures", "eval_failed", "diverged",
-                 "spectral_radius", "trial_steps", "eval_steps")
-
-# History.method of an update that was skipped (no step taken), by reason
-SKIPPED_DIVERGED = "diverged"  # fewer than two exploring trials stayed finite
-SKIPPED_OVERFLOW = "overflow"  # the estimate or the step overflowed (FloatingPointError)
-SKIPPED_UNCERTIFIED = "uncertified"  # certify: no halving of the step certified the new policy
-SKIPPED = (SKIPPED_DIVERGED, SKIPPED_OVERFLOW, SKIPPED_UNCERTIFIED)
-
-
-def is_skipped(method: ArrayLike) -> np.ndarray:
-    """Which updates were skipped, from ``History.method`` (an array of str)."""
-    return np.isin(np.asarray(method), SKIPPED)
-
-
-class GuardEvent(enum.IntEnum):
-    """What the stability guard of :func:`propose_step` did to a step (``History.guard`` holds the values)."""
-
-    NONE = 0  # the step kept its poles inside the margin, or the guard is off
-    SHRUNK = 1  # the step was halved until its poles were inside the margin
-    REJECTED = 2  # no halving helped (or ``guard="reject"``): the step was dropped
-
-
-@dataclass(frozen=True)
-class Estimate:
-    """One update's gradient estimate and its diagnostics (see :class:`zpolicy.estimators.ENACResult`).
-
-    Attributes
-    ----------
-    gradient : ndarray, shape (n_params,)
-    lam : float
-        Regularisation weight (0 for REINFORCE).
-    cond : float
-        Condition number of the unregularised Fisher estimate (NaN for REINFORCE).
-    rank : int
-        Its numerical rank (-1 for REINFORCE).
-    fisher_quadratic : float
-        w^T F w / n_trials (NaN for REINFORCE), used by ``step_size="kl"``.
-    method : str
-        How eNAC solved (``"listing"``, ``"lstsq"``, ``"ridge-lstsq"``) or ``"reinforce"``.
-    """
-
-    gradient: np.ndarray
-    lam: float
-    cond: float
-    rank: int
-    fisher_quadratic: float
-    method: str
-
-
-@dataclass(frozen=True)
-class History:
-    """The record of S learning runs (seeds) of U updates each, as :func:`train` returns it.
-
-    Round k = 0 .. U evaluates theta_k; updates k = 0 .. U-1 go from theta_k to theta_(k+1).
-
-    Attributes
-    ----------
-    theta : ndarray, shape (S, U+1, n_params)
-        Parameters of each round.
-    trial_reward : ndarray, shape (S, U+1)
-        Mean return of the round's exploring trials.
-    eval_reward : ndarray, shape (S, U+1)
-        Return of the round's noise-free evaluation episode.
-    trial_failures : ndarray of int, shape (S, U+1)
-        Exploring trials that failed.
-    eval_failed : ndarray of bool, shape (S, U+1)
-        The evaluation episode failed.
-    diverged : ndarray of int, shape (S, U+1)
-        Diverged episodes among the round's trials and evaluation.
-    spectral_radius : ndarray, shape (S, U+1)
-        Largest pole magnitude over the round's z-policies (>= 1: the policy itself is unstable).
-    lam, grad_norm, cond : ndarray, shape (S, U)
-        Regularisation weight, gradient norm and condition number (see :class:`Estimate`);
-        NaN for a skipped update.
-    rank : ndarray of int, shape (S, U)
-        Numerical rank of F (-1 for REINFORCE and for a skipped update).
-    excluded : ndarray of int, shape (S, U)
-        Exploring trials left out of the update's estimate: the episode diverged, or its
-        scores or rewards are not finite.
-    step_norm : ndarray, shape (S, U)
-        Length of the step taken, after cap, line-search scale and guard.
-    guard : ndarray of int, shape (S, U)
-        :class:`GuardEvent` values (0 none, 1 shrunk, 2 rejected).
-    step_scale : ndarray, shape (S, U)
-        Line-search scale kept (1 without line search).
-    trial_steps, eval_steps : ndarray of int, shape (S, U+1)
-        Control steps simulated by the round's exploring trials (summed) and by its evaluation
-        episode, up to each episode's end: the environment steps a real plant would take.
-    search_steps : ndarray of int, shape (S, U)
-        Control steps of the update's line-search rollouts (0 without line search).
-    certified_scale, certified_rho, certified_disk, certified_unstable : ndarray, shape (S, U)
-        With ``certify``: the factor the certificate applied to the step (1 unchanged, 0 none
-        certified), and the closed-loop spectral radius, disk margin alpha and unstable share of
-        the perturbed copies of the policy kept (NaN without ``certify``; the disk margin NaN also
-        when ``disk_min`` is 0, the share without ``certify_perturbation``).
-    method : ndarray of str, shape (S, U)
-        The estimator's method (see :class:`Estimate`), or why the update was skipped:
-        ``"diverged"`` (fewer than two finite exploring trials), ``"overflow"`` (the
-        estimate or the step overflowed) or ``"uncertified"`` (``certify``: no halving of the
-        step was certified). A skipped update keeps theta.
-    seed_index : ndarray of int, shape (S,)
-        The run's index in the learning streams (:func:`seed_streams`).
-    """
-
-    theta: np.ndarray
-    trial_reward: np.ndarray
-    eval_reward: np.ndarray
-    trial_failures: np.ndarray
-    eval_failed: np.ndarray
-    diverged: np.ndarray
-    spectral_radius: np.ndarray
-    lam: np.ndarray
-    grad_norm: np.ndarray
-    cond: np.ndarray
-    rank: np.ndarray
-    excluded: np.ndarray
-    step_norm: np.ndarray
-    guard: np.ndarray
-    step_scale: np.ndarray
-    method: np.ndarray
-    trial_steps: np.ndarray
-    eval_steps: np.ndarray
-    search_steps: np.ndarray
-    certified_scale: np.ndarray
-    certified_rho: np.ndarray
-    certified_disk: np.ndarray
-    certified_unstable: np.ndarray
-    seed_index: np.ndarray
-
-    @property
-    def n_runs(self) -> int:
-        """S, the number of learning runs."""
-        return int(self.seed_index.shape[0])
-
-    @property
-    def n_updates(self) -> int:
-        """U, the number of updates per run."""
-        return int(self.lam.shape[1])
-
-    @property
-    def skipped(self) -> np.ndarray:
-        """(S, U) bool: the update was skipped (see ``method``)."""
-        return is_skipped(self.method)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Field name -> array, in field order (the order files are written in)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)}
-
-    @classmethod
-    def from_arrays(cls, arrays: Mapping[str, ArrayLike]) -> History:
-        """The history from a mapping of field name -> array (e.g. a loaded ``.npz``).
-
-        Raises
-        ------
-        ValueError
-            If a field is missing, a key is not a field, or the arrays' shapes disagree.
-        """
-        names = [f.name for f in fields(cls)]
-        missing = [n for n in names if n not in arrays]
-        unexpected = sorted(str(k) for k in arrays if k not in names)
-        if missing:
-            raise ValueError(f"arrays lack the history field(s) {missing}")
-        if unexpected:
-            raise ValueError(f"arrays have unexpected key(s) {unexpected}; the fields are {names}")
-        out = {n: np.asarray(arrays[n]) for n in names}
-        if out["seed_index"].ndim != 1 or out["theta"].ndim != 3:
-            raise ValueError(f"history fields seed_index and theta must be 1-d and 3-d, got shapes "
-                             f"{out['seed_index'].shape} and {out['theta'].shape}")
-        S, U = out["seed_index"].shape[0], out["theta"].shape[1] - 1
-        for n, a in out.items():
-            want = (S,) if n == "seed_index" else (S, U + 1) if n in _ROUND_FIELDS else (S, U)
-            if a.shape[:2] != want or a.ndim != len(want) + (n == "theta"):
-                raise ValueError(f"history field {n} has shape {a.shape}, expected {want}"
-                                 f"{' + (n_params,)' if n == 'theta' else ''} for {S} runs of {U} updates")
-        return cls(**out)
-
-    @classmethod
-    def concatenate(cls, parts: Iterable[History]) -> History:
-        """Histories of disjoint runs (same updates) joined along the run axis, in the given order."""
-        parts = list(parts)
-        if not parts:
-            raise ValueError("parts must hold at least one History")
-        return cls(**{f.name: np.concatenate([getattr(p, f.name) for p in parts], axis=0) for f in fields(cls)})
 
 
 def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generator]:
@@ -245,68 +68,6 @@ def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generat
         "perturb": np.random.default_rng(perturb),
         "certify": np.random.default_rng(certify),
     }
-
-
-def propose_step(controller: SumController, theta: ArrayLike, gradient: ArrayLike, cfg: LearnerConfig,
-                 scale: float = 1.0, fisher_quadratic: float = float("nan")) -> tuple[np.ndarray, float, GuardEvent]:
-    """theta + step with the cap and the stability guard applied.
-
-    Returns
-    -------
-    new_theta : ndarray
-    step_norm : float
-    guard_event : GuardEvent
-
-    Raises
-    ------
-    ValueError
-        If ``gradient`` is not finite (an estimator's failure must not become a NaN theta).
-    FloatingPointError
-        If the step overflows (a finite gradient so large that theta + step is not finite).
-    """
-    gradient = np.asarray(gradient, float)
-    if not np.all(np.isfinite(gradient)):
-        raise ValueError("the gradient contains NaN or inf; no step can be taken")
-    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is checked for below
-        if cfg.step_size == "kl":
-            if not (np.isfinite(fisher_quadratic) and fisher_quadratic > 0):
-                step = np.zeros_like(gradient)  # no information in F along w: no step
-            else:
-                step = np.sqrt(2.0 * cfg.learning_rate / fisher_quadratic) * gradient
-        else:
-            step = cfg.learning_rate * gradient
-        norm = _norm(step)
-        if cfg.max_step > 0 and norm > cfg.max_step:
-            step *= cfg.max_step / norm
-        step = step * scale  # line-search candidates scale the capped step
-        new = theta + step
-    if not (np.all(np.isfinite(step)) and np.all(np.isfinite(new))):
-        raise FloatingPointError(f"the step overflowed (|gradient| = {_norm(gradient):.3g}, "
-                                 f"step rule {cfg.step_size!r}, learning rate {cfg.learning_rate:g})")
-    event = GuardEvent.NONE
-    if cfg.guard != "off":
-        limit = 1.0 - cfg.guard_margin
-        if controller.spectral_radius(theta + step) >= limit:
-            event = GuardEvent.REJECTED
-            if cfg.guard == "shrink":
-                for _ in range(cfg.guard_halvings):
-                    step = step / 2
-                    if controller.spectral_radius(theta + step) < limit:
-                        event = GuardEvent.SHRUNK
-                        break
-            if event == GuardEvent.REJECTED:
-                step = np.zeros_like(step)
-    return theta + step, float(np.linalg.norm(step)), event
-
-
-def _norm(x: np.ndarray) -> float:
-    """|x|, also when |x|^2 overflows although x is finite."""
-    with np.errstate(over="ignore"):
-        norm = float(np.linalg.norm(x))
-    if np.isfinite(norm) or not np.all(np.isfinite(x)):
-        return norm
-    big = float(np.max(np.abs(x)))
-    return big * float(np.linalg.norm(x / big))
 
 
 def _estimate(cfg: LearnerConfig, dlogpi, rewards) -> Estimate:
@@ -587,72 +348,3 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
     means = ep.returns.reshape(S, C, L).mean(axis=2)
     best = np.argmax(np.where(np.isfinite(means), means, -np.inf), axis=1)  # argmax would pick a NaN
     return np.asarray(cfg.line_search_scales)[best], ep.alive.sum(axis=1).reshape(S, C * L).sum(axis=1)
-
-
-def _worker(args):
-    ss = args[-4]
-    if ss is not None:  # python-control's StateSpace does not pickle: its matrices travel
-        import control
-
-        ss = control.ss(*ss)
-    return train(*args[:-5], trial_starts=args[-5], plant_ss=ss, nthread=args[-3], progress=args[-2],
-                 position=args[-1])
-
-
-def _start_worker(parent: int) -> None:
-    """A training worker ignores Ctrl-C (its parent ends it) and ends with its parent (:func:`watch_parent`)."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    watch_parent(parent)
-
-
-def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
-                   cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
-                   progress: bool = False, trial_starts: StartSampler | None = None,
-                   plant_ss: control.StateSpace | None = None) -> History:
-    """:func:`train` with the seeds split over ``workers`` processes (one MuJoCo thread each).
-
-    The result equals a single-process :func:`train` of the same seeds, since every
-    seed draws from its own streams.
-
-    The workers ignore SIGINT: a Ctrl-C (sent by the terminal to the whole process group)
-    interrupts this process only, which then terminates the workers and raises
-    ``KeyboardInterrupt``, so that the caller reports it once and no worker prints a traceback.
-    Any other error in a worker also ends the others at once and is raised here.
-    """
-    seed_indices = [int(s) for s in seed_indices]
-    workers = max(1, min(int(workers), len(seed_indices)))
-    if workers == 1:
-        return train(plant, controller, theta0, start, cfg, root_seed, seed_indices, 1, progress,
-                     trial_starts=trial_starts, plant_ss=plant_ss)
-    chunks = [list(c) for c in np.array_split(seed_indices, workers) if len(c)]
-    ctx = mp.get_context("spawn")
-    ss = None if plant_ss is None else (plant_ss.A, plant_ss.B, plant_ss.C, plant_ss.D, plant_ss.dt)
-    jobs = [(plant, controller, theta0, start, cfg, root_seed, c, trial_starts, ss, 1, progress, p)
-            for p, c in enumerate(chunks)]
-    # the workers end with this process (a killed stage leaves no orphan that keeps training)
-    pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
-                                  initargs=(os.getpid(),))
-    try:
-        # map starts the workers now; started while SIGINT is ignored, they ignore it from their first
-        # instruction (an ignored signal stays ignored across exec), before their initializer runs
-        # (signal.signal works in the main thread only, and a handler not set from Python, None, could not
-        # be put back: then the initializer alone makes the workers ignore it)
-        previous = signal.getsignal(signal.SIGINT)
-        ignore = previous is not None and threading.current_thread() is threading.main_thread()
-        if ignore:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
-        try:
-            results = pool.map(_worker, jobs)
-        finally:
-            if ignore:
-                signal.signal(signal.SIGINT, previous)
-        parts = list(results)
-    except BaseException:
-        # interrupted, or a worker failed: end the other workers now rather than wait for their training
-        # (the executor has no public call for it before Python 3.14's terminate_workers)
-        for process in list((pool._processes or {}).values()):
-            process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
-    return History.concatenate(parts)

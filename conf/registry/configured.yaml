@@ -5,3 +5,7 @@
 # render_model run over that mapping's keys (DVC's foreach cannot read Hydra's defaults list, so each
 # experiment names itself here); a stage refuses in one line if the keys are not exactly the configured experiments.
 kind: configured   # the only kind: the experiment is pipeline.experiments.configured.ConfiguredExperiment
+# The MJCF file that the experiment's plant.model names, as the model stages' dvc.yaml deps name it (so a
+# changed model, or an upgraded package it comes from, reruns them): relative to the repository, or under
+# .venv/ for a file of an installed package. Derived when conf/ is composed; every stage checks it.
+model_file: ${zpolicy_model_file:}

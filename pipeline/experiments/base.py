@@ -17,7 +17,8 @@ import numpy as np
 from pipeline.config import ConfigError, typed
 from zpolicy import streams
 from zpolicy.imitation import UnstableImitationWarning, fit_zpolicy
-from zpolicy.learn import History, LearnerConfig, train_parallel
+from zpolicy.learn import History, LearnerConfig
+from zpolicy.parallel import train_parallel
 from zpolicy.rollout import evaluate
 
 log = logging.getLogger("zpolicy")

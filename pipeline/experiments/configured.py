@@ -29,6 +29,34 @@ from zpolicy.rollout import evaluate
 DEMO_KINDS = ("pd", "lqr", "lqg")
 
 
+def tracked_model_file(spec) -> str:
+    """The MJCF file ``plant.model`` names, as a path that dvc.yaml's deps can name.
+
+    Relative to the repository, or, for a file of an installed package (``"gymnasium:..."``),
+    under ``.venv/``: the environment every stage runs (``"$DVC_ROOT"/.venv/bin/python``).
+
+    Raises
+    ------
+    ValueError
+        If the file does not exist, or lies neither in the repository nor in the environment.
+    """
+    import os
+    import sys
+    from pathlib import Path
+
+    from pipeline.io import ROOT
+    from zpolicy.plants.model import model_path
+
+    path = Path(os.path.abspath(model_path(spec)))
+    for base, prefix in ((Path(sys.prefix), Path(".venv")), (ROOT, Path("."))):
+        try:
+            return (prefix / path.relative_to(os.path.abspath(base))).as_posix()
+        except ValueError:
+            continue
+    raise ValueError(f"model {spec!r}: {path} is neither in the repository nor in the environment {sys.prefix}, "
+                     "so no dvc.yaml dep can name it")
+
+
 @dataclass
 class DemoConfig:
     """The demonstrator (``kind``) and its one demonstration from the plant's start point."""

@@ -7,7 +7,7 @@ Per job (one setting, several learning runs) from its ``history.npz`` and ``summ
 - collapsed runs (an update left the evaluation at -H, :func:`pipeline.metrics.collapsed`) as a
   fraction with a Wilson interval;
 - sample efficiency: per run the trials needed to first reach ``threshold`` (-62, the paper's best
-  single run) and to stay within 10% of the run's final reward (:func:`pipeline.stats.efficiency`);
+  single run) and to stay within 10% of the run's final reward (:func:`pipeline.efficiency.efficiency`);
 - generalisation: every run's final policy from the 66 starts of ``generalise`` (the job's own
   composed config, ``.hydra/config.yaml``, rebuilds its experiment, so a degree study is tested
   with its own degree);
@@ -25,7 +25,7 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from pipeline import stats
+from pipeline import efficiency, stats
 from pipeline.metrics import THRESHOLD, collapsed
 from pipeline.sweeps.discover import Job, overrides_dict
 from pipeline.sweeps.tables import short_name
@@ -92,7 +92,7 @@ def job_statistics(job: Job, seed: int = 0) -> dict | None:
         "final": stats.summary(final, seed=seed),
         "final_per_run": [float(v) for v in final],
         "collapsed": stats.wilson(n_collapsed, runs),
-        "efficiency": stats.efficiency(curves, THRESHOLD, trials_per_update),
+        "efficiency": efficiency.efficiency(curves, THRESHOLD, trials_per_update),
         "generalisation": generalisation(job),
         "skipped_updates": int(job.summary.get("skipped_updates", 0)),
         "runs_unstable_at_end": int(job.summary.get("runs_unstable_at_end", 0)),
