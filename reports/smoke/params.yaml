@@ -278,8 +278,10 @@ robot:
 configured:
   inverted_pendulum:
     kind: configured
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
   inverted_double_pendulum:
     kind: configured
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_double_pendulum.xml
 inverted_pendulum:
   learners:
     enac:
