@@ -245,3 +245,8 @@ def _as_typed(text: str, typed_as: dict) -> str:
             return text.replace(" is malformed:", f" is malformed (full key {full}):", 1)
         return re.sub(re.escape(full) + r"(?![=\w])", f"{full} (given as {short})", text, count=1)
     return text
+
+
+# registered on import, so that any composition of conf/ after importing the pipeline resolves them
+# (Hydra's own compose API in the tests, a multirun's jobs)
+_register_resolvers()
