@@ -136,7 +136,7 @@ def test_the_public_api_is_found() -> None:
         "zpolicy.policy.ZPolicy.b.fget",  # property
         "zpolicy.policy.BatchedFilter.__init__",  # hand-written __init__
         "zpolicy.policy.ZPolicy.__init__",  # dataclass-generated __init__
-        "zpolicy.learn.History.from_arrays",  # classmethod
+        "zpolicy.history.History.from_arrays",  # classmethod
         "zpolicy.plants.base.MujocoPlant.build_model",  # staticmethod
         "zpolicy.plants.base.Plant.batch",  # Protocol method
         "zpolicy.plants.cartpole.CartPoleBatch.apply",  # subpackage

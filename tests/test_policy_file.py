@@ -12,6 +12,7 @@ import os
 
 import numpy as np
 import pytest
+import control  # the extra analysis, which make setup installs: missing is a failure, not a skip
 from conftest import assert_same_roots, stable_ba
 from scipy import signal
 
@@ -19,7 +20,6 @@ from zpolicy import policy_file as pf
 from zpolicy.controllers import SumController
 from zpolicy.policy import ZPolicy, ba_to_theta, theta_to_ba
 
-control = pytest.importorskip("control")
 
 DEGREES = [(10, 10), (4,), (3, 5)]
 # Doubles whose text needs all 17 digits, the extremes of the range and a negative zero.

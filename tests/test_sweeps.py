@@ -430,8 +430,8 @@ def test_local_launcher_is_joblib_with_two_jobs():
 
 
 def test_slurm_launcher_composes():
-    pytest.importorskip("hydra_plugins.hydra_submitit_launcher",
-                        reason="hydra-submitit-launcher is the optional extra 'slurm' (uv sync --extra slurm)")
+    # the extra slurm, which make setup installs (uv sync --all-extras): missing is a failure, not a skip
+    import hydra_plugins.hydra_submitit_launcher  # noqa: F401
     cfg = hydra_composed("+sweep=regulariser", "hydra/launcher=slurm", "hydra.launcher.partition=cpu")
     launcher = cfg.hydra.launcher
     assert launcher._target_ == "hydra_plugins.hydra_submitit_launcher.submitit_launcher.SlurmLauncher"
