@@ -65,9 +65,13 @@ def ratio_rounds(exp, theta0, learner, seeds: int, rounds: int):
     n_sims = seeds * (learner.trials_per_update + 1)
     sim_steps = (learner.updates + 1) * n_sims * learner.horizon
 
+    # as the training stage runs it (Experiment.train): its start distribution, its certificate's linearisation
+    sampler = exp.start_distribution() if learner.trial_starts == "distribution" else None
+    plant_ss = exp.linearisation(learner)
+
     def loop():
         return _cpu(lambda: train(exp.plant, exp.controller, theta0, exp.start, learner, exp.seed,
-                                  range(seeds), nthread=1))[0]
+                                  range(seeds), nthread=1, trial_starts=sampler, plant_ss=plant_ss))[0]
 
     def bare():
         return bare_steps(exp.plant, exp.start, n_sims, (learner.updates + 1) * learner.horizon)
