@@ -344,7 +344,8 @@ def test_mkdocs_builds_strictly(tmp_path):
     assert "WARNING" not in res.stderr, res.stderr[-5000:]
     config = (site / "configuration.html").read_text()
     assert "cartpole.learners.reg" in config and "<table>" in config
-    assert (site / "reports" / "figures" / "fig3.png").is_file() and (site / "reports" / "media" / "cartpole_reg.gif").is_file()
+    assert (site / "reports" / "figures" / "fig3.png").is_file()
+    assert (site / "reports" / "media" / "cartpole_reg.gif").is_file()
     assert 'src="reports/figures/fig3.png"' in (site / "index.html").read_text()
     assert "doc-heading" in (site / "api" / "learn.html").read_text(), "the API pages are empty"
     for page in site.rglob("*.html"):
@@ -376,7 +377,8 @@ def test_the_readme_headline_is_the_reports():
     report = table_rows((ROOT / "reports" / "REPORT.md").read_text())
     for quantity, cells in ours.items():
         assert quantity in report, f"README's headline row {quantity!r} is not a row of reports/REPORT.md"
-        assert cells == report[quantity][:len(cells)], f"{quantity}: README {cells[1:]} != REPORT.md {report[quantity][1:len(cells)]}"
+        assert cells == report[quantity][:len(cells)], \
+            f"{quantity}: README {cells[1:]} != REPORT.md {report[quantity][1:len(cells)]}"
 
 
 def test_the_readme_links_and_images_exist():
