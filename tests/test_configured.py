@@ -35,6 +35,9 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     ("inverted_pendulum.gym.inputs=[obs:0,sin:1]", ["inverted_pendulum.gym.inputs", "atan2"]),
     ("inverted_pendulum.media.camera=track", ["inverted_pendulum.media.camera", "a camera of the model", "'track'"]),
     ("inverted_pendulum.media.view.distance=0", ["inverted_pendulum.media.view.distance", "> 0"]),
+    # a params.yaml whose model_file is not the file plant.model names (dvc.yaml's deps would track another file)
+    ("configured.inverted_pendulum.model_file=old.xml", ["configured.inverted_pendulum.model_file", "'old.xml'",
+                                                         "inverted_pendulum.xml", "python -m pipeline.compose"]),
 ])
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
@@ -98,3 +101,22 @@ def test_the_docs_show_a_whole_plant_file_as_it_is():
     blocks = section.split("```yaml\n")[1:]
     assert len(blocks) == 1, "the section shows one YAML file"
     assert blocks[0].split("```")[0] == (ROOT / "conf/experiment/inverted_pendulum.yaml").read_text()
+
+
+def test_the_model_file_is_a_path_dvc_can_track():
+    """A package's MJCF lies under .venv/ (what the stages run), a repository file relative to the repository."""
+    from importlib import resources
+
+    from pipeline.app import compose_config
+    from pipeline.config import plain
+    from pipeline.experiments.configured import tracked_model_file
+
+    asset = str(resources.files("gymnasium").joinpath("envs/mujoco/assets/inverted_pendulum.xml"))
+    expected = ".venv/" + os.path.relpath(asset, os.path.abspath(sys.prefix)).replace(os.sep, "/")
+    assert expected.startswith(".venv/lib/python3.11/site-packages/gymnasium/"), expected
+    assert tracked_model_file("gymnasium:envs/mujoco/assets/inverted_pendulum.xml") == expected
+    assert plain(compose_config([]))["configured"]["inverted_pendulum"]["model_file"] == expected
+    inside = ROOT / "zpolicy" / "plants" / ".." / "plants" / "cartpole" / "cartpole.xml"
+    assert tracked_model_file(str(inside)) == "zpolicy/plants/cartpole/cartpole.xml"
+    with pytest.raises(ValueError, match="no such file"):
+        tracked_model_file("no/such.xml")
