@@ -190,6 +190,11 @@ def write_snapshot(repo: Path, path: Path) -> None:
     path.write_text(json.dumps(snapshot(repo), indent=1, sort_keys=True) + "\n")
 
 
+def second_run(reference: Path | None) -> str:
+    """What the reproducibility check compares a run with, as the report names it."""
+    return f"the tests' smoke run ({reference})" if reference is not None else "`dvc repro --force`"
+
+
 def reproducibility(repo: Path, before: dict, log: Path, reference: Path | None = None) -> list[str]:
     """Problems with the run in ``repo`` ([] if none).
 
@@ -212,7 +217,6 @@ def reproducibility(repo: Path, before: dict, log: Path, reference: Path | None 
         problems.append("reports/REPORT.md: the paper-versus-ours table has unfilled (n/a) cells")
     if reference is not None:
         after = json.loads(reference.read_text())
-        second = f"the tests' smoke run ({reference})"
     else:
         with open(log, "a") as fh:
             fh.write("$ dvc repro --force (second run, must reproduce every byte)\n")
@@ -222,10 +226,9 @@ def reproducibility(repo: Path, before: dict, log: Path, reference: Path | None 
         if res.returncode != 0:
             return problems + [f"the second `dvc repro --force` failed with exit code {res.returncode} (log {log})"]
         after = snapshot(repo)
-        second = "`dvc repro --force`"
     for rel in sorted(set(before) | set(after)):
         if before.get(rel) != after.get(rel):
-            problems.append(f"{rel} differs between this run and {second} of the same commit"
+            problems.append(f"{rel} differs between this run and {second_run(reference)} of the same commit"
                             + ("" if rel in before and rel in after else " (present in one run only)"))
     return problems + other_numerics(repo, snapshot(repo), log)
 
@@ -319,7 +322,7 @@ def check(out: Path, keep: bool, reference: Path | None = None) -> int:
                 notes.append(f"no reference snapshot {reference} (the tests' smoke run did not run): "
                              "reproducibility checked with `dvc repro --force`")
                 reference = None
-            second = f"the tests' smoke run ({reference})" if reference else "`dvc repro --force`"
+            second = second_run(reference)
             print(f"smoke: checking reproducibility against a second run: {second}", flush=True)
             problems = reproducibility(repo, snapshot(repo), log, reference)
             shutil.copy2(log, out / "repro.log")
