@@ -524,6 +524,10 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
         _read_until(proc.stdout, "numerics", 60)  # the stage's first line (numerics: ... or its warning)
         wait_for(lambda: len([p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]) == 2, 60,
                  "two training workers")
+        # a worker's `import mujoco` without MUJOCO_GL ran GLFW's probe child, which, when the worker was ended
+        # during that import, printed a BrokenPipeError traceback (1 run in 5 on a loaded machine)
+        workers = [p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]
+        assert all(b"MUJOCO_GL=disable" in Path(f"/proc/{p}/environ").read_bytes().split(b"\0") for p in workers)
         time.sleep(1.0)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
         stdout, stderr = proc.communicate(timeout=60)

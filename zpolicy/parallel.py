@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures as cf
+import contextlib
 import multiprocessing as mp
 import os
 import signal  # the standard library's (SIGINT), not scipy.signal
@@ -42,6 +43,28 @@ def _start_worker(parent: int) -> None:
     watch_parent(parent)
 
 
+# The workers never render. ``import mujoco`` without MUJOCO_GL loads GLFW, whose loader asks a python
+# child process for each candidate library's version: a worker ended while importing (Ctrl-C, another
+# worker's error) left that child writing into a closed pipe (a BrokenPipeError traceback on the
+# terminal), and it cost every worker ~0.1 s.
+_WORKER_ENV = {"MUJOCO_GL": "disable"}
+
+
+@contextlib.contextmanager
+def _environment(values: dict):
+    """``os.environ`` with ``values`` while the pool spawns its workers (they inherit it), then as it was."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, start: ArrayLike,
                    cfg: LearnerConfig, root_seed: int, seed_indices: Iterable[int], workers: int = 2,
                    progress: bool = False, trial_starts: StartSampler | None = None,
@@ -79,7 +102,8 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
         if ignore:
             signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
-            results = pool.map(_worker, jobs)
+            with _environment(_WORKER_ENV):
+                results = pool.map(_worker, jobs)
         finally:
             if ignore:
                 signal.signal(signal.SIGINT, previous)
