@@ -14,18 +14,21 @@
   from the committed ``reports/smoke/params.yaml`` (section "Params verdict" of ``smoke.md`` lists
   the keys; run ``make smoke`` and commit the baseline with the change). The same copy then checks
   reproducibility (the section "Reproducibility" of ``smoke.md``): ``dvc status`` is clean, every
-  file the run created is an output ``dvc.yaml`` declares, the report table is filled, and
-  a second run gives every output (``data/``, ``reports/``, ``dvc.lock``) byte for byte again
-  (with ``--reference FILE``, the snapshot that the tests' own smoke run wrote in another copy,
-  ``ZP_SMOKE_SNAPSHOT`` in tests/test_dvc_deps.py, so that ``.ci/run`` runs the pipeline once less;
-  without it, or when FILE is missing, ``dvc repro --force`` in this copy), and so does rerunning
-  the cart-pole trainings (the chaotic unregularised learner among them) from a shell that asks
-  for other numerics (``OTHER_NUMERICS``: another OpenBLAS kernel, two threads, numpy's baseline
-  loops; the stages pin their own, ``pipeline/numerics.py``); any failure there fails the check too.
+  file the run created is an output ``dvc.yaml`` declares, the report table is filled, every output
+  is byte for byte the one of the committed smoke run (``reports/smoke/outputs.json``: sha256 of
+  every file under data/ and reports/ that ``make smoke`` wrote, the clips aside, which the
+  system's OpenGL renders), and rerunning the cart-pole trainings (the chaotic unregularised
+  learner among them) from a shell that asks for other numerics (``OTHER_NUMERICS``: another
+  OpenBLAS kernel, two threads, numpy's baseline loops; the stages pin their own,
+  ``pipeline/numerics.py``) changes no byte; any failure there fails the check too.
+  With ``--run DIR`` the check takes the smoke run that the tests made (tests/test_dvc_deps.py
+  keeps its copy in ``$ZP_SMOKE_RUN``, prepared as here) instead of running the pipeline again;
+  ``.ci/run`` does so, and falls back to its own run when the tests did not leave one.
 
 ``python ci/smoke.py update`` (``make smoke``):
   the same smoke run, then copy its ``params.yaml`` and ``reports/metrics/*.json`` into
-  ``reports/smoke/`` of the checkout, to be committed with the change that moved them.
+  ``reports/smoke/`` of the checkout and write ``reports/smoke/outputs.json``, to be committed with
+  the change that moved them.
 
 The copy has no dvc.lock (it is deleted, so every stage runs from nothing and a stale committed
 dvc.lock neither helps nor fails the check) and a ``.venv`` linked to the checkout's, which the
@@ -57,6 +60,8 @@ BIN = Path(sys.executable).parent
 SMOKE = Path("reports/smoke")          # committed smoke baseline, relative to the repository root
 METRICS = Path("reports/metrics")      # where the pipeline writes its metrics
 GENERATED = ("data", "reports/figures", "reports/plots", "reports/metrics")
+MANIFEST = SMOKE / "outputs.json"      # sha256 of the committed smoke run's outputs (make smoke)
+RENDERED = ("reports/media/",)         # drawn by the system's OpenGL (Mesa's EGL): not in the manifest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import verdict as verdict_mod  # noqa: E402  (ci/verdict.py, stdlib only)
 
@@ -184,27 +189,46 @@ def declared_outputs(repo: Path) -> list[str]:
     return [line.strip() for line in res.stdout.splitlines() if line.strip()]
 
 
-def write_snapshot(repo: Path, path: Path) -> None:
-    """Write :func:`snapshot` of ``repo`` to ``path`` (JSON): another run's reference for ``--reference``."""
+def manifest(repo: Path) -> dict:
+    """:func:`snapshot` of the files a smoke run wrote: all of :data:`GENERATED` (emptied by :func:`prepare`, but
+    for the baseline's metrics), elsewhere none that the copy's commit holds unchanged (reports/studies/, the
+    baseline in reports/smoke/); no dvc.lock (it hashes the code, which every commit changes), no clip
+    (:data:`RENDERED`)."""
+    import hashlib
+
+    unchanged = set()
+    if (repo / ".git").exists():
+        for line in _git(repo, "ls-files", "-s").splitlines():  # "<mode> <blob sha1> <stage>\t<path>"
+            meta, rel = line.split("\t", 1)
+            path = repo / rel
+            if path.is_file() and not path.is_symlink():
+                data = path.read_bytes()
+                if hashlib.sha1(b"blob %d\0" % len(data) + data).hexdigest() == meta.split()[1] \
+                        and not rel.startswith(tuple(f"{g}/" for g in GENERATED)):
+                    unchanged.add(rel)
+    return {rel: h for rel, h in snapshot(repo).items()
+            if rel != "dvc.lock" and rel not in unchanged and not rel.startswith((f"{SMOKE}/", *RENDERED))}
+
+
+def write_manifest(repo: Path, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(snapshot(repo), indent=1, sort_keys=True) + "\n")
+    path.write_text(json.dumps(manifest(repo), indent=1, sort_keys=True) + "\n")
 
 
-def second_run(reference: Path | None) -> str:
-    """What the reproducibility check compares a run with, as the report names it."""
-    return f"the tests' smoke run ({reference})" if reference is not None else "`dvc repro --force`"
+def keep_run(repo: Path, dest: Path, seconds: float) -> None:
+    """Copy a prepared and reproduced smoke copy to ``dest`` for ``check --run`` (the tests' run, for CI)."""
+    shutil.rmtree(dest, ignore_errors=True)
+    shutil.copytree(repo, dest, symlinks=True)
+    (dest.parent / f"{dest.name}.json").write_text(json.dumps({"seconds": round(seconds, 1)}) + "\n")
 
 
-def reproducibility(repo: Path, before: dict, log: Path, reference: Path | None = None) -> list[str]:
-    """Problems with the run in ``repo`` ([] if none).
-
-    The second run is the one whose snapshot ``reference`` holds (an independent run in another
-    copy) or, without it, ``dvc repro --force`` of every stage in ``repo``.
-    """
+def reproducibility(repo: Path, log: Path) -> list[str]:
+    """Problems with the smoke run in ``repo`` ([] if none); see the module's docstring."""
     problems = []
     status = dvc(repo, "status")
     if "up to date" not in status:
         problems.append(f"`dvc status` after `dvc repro` is not clean:\n{status.strip()}")
+    before = snapshot(repo)
     outs = declared_outputs(repo)
     committed = set(_git(repo, "ls-files").split())
     for rel in before:
@@ -215,22 +239,22 @@ def reproducibility(repo: Path, before: dict, log: Path, reference: Path | None 
     report = (repo / "reports" / "REPORT.md").read_text()
     if "n/a" in report.split("## Figures")[0]:
         problems.append("reports/REPORT.md: the paper-versus-ours table has unfilled (n/a) cells")
-    if reference is not None:
-        after = json.loads(reference.read_text())
-    else:
-        with open(log, "a") as fh:
-            fh.write("$ dvc repro --force (second run, must reproduce every byte)\n")
-            fh.flush()
-            res = subprocess.run([str(BIN / "dvc"), "repro", "--force"], cwd=repo, env=_env(repo), stdout=fh,
-                                 stderr=subprocess.STDOUT, text=True)
-        if res.returncode != 0:
-            return problems + [f"the second `dvc repro --force` failed with exit code {res.returncode} (log {log})"]
-        after = snapshot(repo)
-    for rel in sorted(set(before) | set(after)):
-        if before.get(rel) != after.get(rel):
-            problems.append(f"{rel} differs between this run and {second_run(reference)} of the same commit"
-                            + ("" if rel in before and rel in after else " (present in one run only)"))
-    return problems + other_numerics(repo, snapshot(repo), log)
+    return problems + manifest_problems(repo) + other_numerics(repo, before, log)
+
+
+def manifest_problems(repo: Path) -> list[str]:
+    """Every output of the run in ``repo`` that is not byte for byte the committed smoke run's (:data:`MANIFEST`)."""
+    committed_run = repo / MANIFEST
+    if not committed_run.is_file():
+        return [f"no committed {MANIFEST}: run `make smoke` and commit reports/smoke/"]
+    expected, got, problems = json.loads(committed_run.read_text()), manifest(repo), []
+    for rel in sorted(set(expected) | set(got)):
+        if expected.get(rel) != got.get(rel):
+            where = "" if rel in expected and rel in got else (
+                " (not written by this run)" if rel in expected else " (new: not in the committed run)")
+            problems.append(f"{rel} differs from the committed smoke run ({MANIFEST}){where}; if it moved on "
+                            "purpose, run `make smoke` and commit reports/smoke/")
+    return problems
 
 
 # A caller whose shell asks for other numerics than the pin (pipeline/numerics.py): another OpenBLAS
@@ -284,6 +308,19 @@ def smoke_run(keep: bool):
             shutil.rmtree(tmp, ignore_errors=True)
 
 
+@contextlib.contextmanager
+def kept_run(run_dir: Path):
+    """The tests' smoke copy (:func:`keep_run`) as :func:`smoke_run` yields it; it is removed afterwards."""
+    info = json.loads((run_dir.parent / f"{run_dir.name}.json").read_text())
+    log = run_dir.parent / f"{run_dir.name}.log"
+    print(f"smoke: checking the tests' smoke run in {run_dir} (tests/test_dvc_deps.py)", flush=True)
+    try:
+        yield run_dir, [f"the smoke run is the one tests/test_dvc_deps.py made in a copy of this commit ({run_dir})"], \
+            info["seconds"], log
+    finally:
+        shutil.rmtree(run_dir, ignore_errors=True)
+
+
 def _nonempty(diff_json: str) -> bool:
     """Whether a ``dvc ... diff --json`` output lists anything (its --md is a bare header otherwise)."""
     try:
@@ -299,12 +336,18 @@ def self_ignoring(out: Path) -> None:
         (out / ".gitignore").write_text("# generated by ci/ (smoke.py, diff.py); never committed\n*\n")
 
 
-def check(out: Path, keep: bool, reference: Path | None = None) -> int:
+def check(out: Path, keep: bool, run_dir: Path | None = None) -> int:
     self_ignoring(out)
     for stale in ("smoke.md", "verdict.md", "params.json", "metrics.json", "repro.log"):
         (out / stale).unlink(missing_ok=True)
+    fallback = []
+    if run_dir is not None and not (run_dir.is_dir() and (run_dir.parent / f"{run_dir.name}.json").is_file()):
+        fallback = [f"no smoke run of the tests in {run_dir} (tests/test_dvc_deps.py did not run): ran it here"]
+        run_dir = None
     try:
-        with smoke_run(keep) as (repo, notes, seconds, log):
+        with (kept_run(run_dir) if run_dir is not None else smoke_run(keep)) as (repo, notes, seconds, log):
+            notes = fallback + notes
+            log.touch()
             shutil.copy2(log, out / "repro.log")
             params_md = dvc(repo, "params", "diff", "--md")
             params_json = dvc(repo, "params", "diff", "--json")
@@ -318,13 +361,9 @@ def check(out: Path, keep: bool, reference: Path | None = None) -> int:
             with contextlib.redirect_stdout(io.StringIO()):  # its report goes into smoke.md, printed below
                 status = verdict_mod.main(argv)
             param_changes, params_md_verdict = params_verdict(repo)
-            if reference is not None and not reference.is_file():
-                notes.append(f"no reference snapshot {reference} (the tests' smoke run did not run): "
-                             "reproducibility checked with `dvc repro --force`")
-                reference = None
-            second = second_run(reference)
-            print(f"smoke: checking reproducibility against a second run: {second}", flush=True)
-            problems = reproducibility(repo, snapshot(repo), log, reference)
+            print(f"smoke: checking reproducibility against the committed smoke run ({MANIFEST}) and under other "
+                  "caller numerics", flush=True)
+            problems = reproducibility(repo, log)
             shutil.copy2(log, out / "repro.log")
     except RuntimeError as exc:
         print(f"smoke: {exc}", file=sys.stderr)
@@ -337,8 +376,9 @@ def check(out: Path, keep: bool, reference: Path | None = None) -> int:
     md += [(out / "verdict.md").read_text().rstrip(), "", params_md_verdict.rstrip(), "", "### Reproducibility", ""]
     md += ([f"**FAIL**: {p}" for p in problems] if problems else
            ["pass: `dvc status` clean, every written file is a declared output, the report table is filled, "
-            f"a second run ({second}) gave every file of data/, reports/ and dvc.lock byte for byte, "
-            "and so did the cart-pole trainings rerun from a shell that sets other numerics "
+            f"every file of data/ and reports/ is byte for byte the committed smoke run's (`{MANIFEST}`, "
+            f"{len(json.loads((ROOT / MANIFEST).read_text())) if (ROOT / MANIFEST).is_file() else 0} files; "
+            "the clips aside), and so are the cart-pole trainings rerun from a shell that sets other numerics "
             f"({', '.join(f'{k}={v}' for k, v in OTHER_NUMERICS.items())})."])
     md += ["",
            "### Params (`dvc params diff`)", "",
@@ -372,10 +412,11 @@ def update(keep: bool) -> int:
             for p in sorted((repo / METRICS).glob("*.json")):
                 shutil.copy2(p, dest / "metrics" / p.name)
                 written.append(p.name)
+            write_manifest(repo, ROOT / MANIFEST)
     except RuntimeError as exc:
         print(f"smoke: {exc}", file=sys.stderr)
         return 1
-    print(f"smoke: wrote {SMOKE}/params.yaml and {SMOKE}/metrics/{{{','.join(written)}}}; "
+    print(f"smoke: wrote {SMOKE}/params.yaml, {MANIFEST} and {SMOKE}/metrics/{{{','.join(written)}}}; "
           "review `git diff reports/smoke` and commit it with the change that moved them")
     return 0
 
@@ -385,14 +426,14 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("check", help="smoke run + diff + verdict against reports/smoke/ (CI)")
     c.add_argument("--out", type=Path, default=ROOT / "reports" / "diff" / "ci", help="report directory")
-    c.add_argument("--reference", type=Path, default=None,
-                   help="snapshot (JSON) of another smoke run of this commit to compare every output with, "
-                        "instead of a `dvc repro --force` (tests/test_dvc_deps.py writes it to $ZP_SMOKE_SNAPSHOT)")
+    c.add_argument("--run", type=Path, default=None,
+                   help="check this smoke run (the copy tests/test_dvc_deps.py keeps in $ZP_SMOKE_RUN) instead of "
+                        "running the pipeline; missing, the check runs it")
     sub.add_parser("update", help="smoke run, then rewrite reports/smoke/ from it (make smoke)")
     args = parser.parse_args(argv)
     keep = os.environ.get("ZP_SMOKE_KEEP", "") not in ("", "0")
     if args.command == "check":
-        return check(args.out, keep, args.reference)
+        return check(args.out, keep, args.run)
     return update(keep)
 
 

@@ -7,6 +7,20 @@ import numpy as np
 import pytest
 
 
+# Files by their wall time in the suite, longest first (pytest --durations; tests/test_dvc_deps.py is a
+# smoke `dvc repro`, about 6 minutes). pytest-xdist's --dist loadfile hands whole files to the workers in
+# collection order: started last, the longest file alone outlasted all the others (9 min 40 s; 2 workers).
+LONGEST_FIRST = ("test_dvc_deps.py", "test_faults.py", "test_studies.py", "test_pipeline.py", "test_docs.py",
+                 "test_readme_commands.py", "test_policy_stages.py", "test_play.py", "test_numerics.py",
+                 "test_configured.py", "test_media.py")
+
+
+def pytest_collection_modifyitems(items):
+    """Collect the longest files first (the rest in their usual order): both workers finish near together."""
+    rank = {name: i for i, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
+
+
 def random_poles(rng: np.random.Generator, n_poles: int, max_radius: float = 0.85) -> np.ndarray:
     """``n_poles`` poles strictly inside the circle of radius ``max_radius``, closed under conjugation.
 

@@ -61,6 +61,7 @@ def test_no_certifiable_shrink_keeps_theta(linearised):
     np.testing.assert_array_equal(kept.theta, theta0)
 
 
+@pytest.mark.slow
 def test_the_disk_margin_bound_is_applied(linearised):
     plant, theta0, ss = linearised
     from zpolicy.analysis_margins import loop_margins
@@ -116,6 +117,7 @@ def test_bad_certificate_settings_name_the_key(kw, key):
     ("cartpole.learners.reg.rho_max=0", "cartpole.learners.reg.rho_max must be finite and in (0, 1]"),
     ("cartpole.learners.reg.disk_min=-1", "cartpole.learners.reg.disk_min must be finite and >= 0"),
 ])
+@pytest.mark.slow
 def test_bad_certificate_config_is_one_line_before_any_work(override, message, tmp_path):
     import subprocess
     import sys

@@ -11,6 +11,7 @@ comparison and its wiring are under test.
 import contextlib
 import importlib.util
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -225,3 +226,74 @@ def test_smoke_check_fails_without_a_committed_params_baseline(fake_smoke, capsy
     code, md = fake_smoke(None, BASE)
     assert code == 1
     assert "make smoke" in md
+
+
+# ------------------------------------------------------------------------------ the committed smoke run's bytes
+
+
+def _fake_run(root: Path, files: dict) -> Path:
+    for rel, text in {"dvc.lock": "schema", **files}.items():
+        (root / rel).parent.mkdir(parents=True, exist_ok=True)
+        (root / rel).write_text(text)
+    return root
+
+
+def test_the_manifest_holds_what_the_run_wrote_but_no_lock_and_no_clip(tmp_path):
+    """Files the copy's commit holds unchanged (the baseline, the studies' summaries) are not the run's."""
+    repo = _fake_run(tmp_path, {"reports/smoke/metrics/robot.json": "{}", "reports/studies/a.md": "a",
+                                "reports/REPORT.md": "full", "reports/metrics/robot.json": "{}"})
+    subprocess.run(["git", "init", "-q"], cwd=repo, check=True)
+    subprocess.run(["git", "add", "-A"], cwd=repo, check=True)
+    _fake_run(repo, {"data/cartpole/demo.json": "{}", "reports/figures/fig3.png": "png",
+                     "reports/media/cartpole.gif": "gif", "reports/REPORT.md": "smoke", "dvc.lock": "new"})
+    # the metrics: the run's, also when equal to the baseline that prepare() committed in their place
+    assert sorted(smoke.manifest(repo)) == ["data/cartpole/demo.json", "reports/REPORT.md",
+                                            "reports/figures/fig3.png", "reports/metrics/robot.json"]
+
+
+def test_an_output_that_moved_or_is_new_or_missing_is_named(tmp_path):
+    """The check compares every output's sha256 with the committed smoke run's, and names what differs."""
+    committed = _fake_run(tmp_path / "a", {"data/x.json": "1", "data/y.json": "2", "reports/z.md": "3"})
+    smoke.write_manifest(committed, committed / smoke.MANIFEST)
+    assert smoke.manifest_problems(committed) == []
+    run = _fake_run(tmp_path / "b", {"data/x.json": "1", "data/y.json": "changed", "reports/new.md": "4"})
+    (run / smoke.MANIFEST).parent.mkdir(parents=True)
+    (run / smoke.MANIFEST).write_text((committed / smoke.MANIFEST).read_text())
+    problems = smoke.manifest_problems(run)
+    assert len(problems) == 3, problems
+    assert problems[0].startswith("data/y.json differs from the committed smoke run (reports/smoke/outputs.json)")
+    assert "reports/new.md" in problems[1] and "new: not in the committed run" in problems[1]
+    assert "reports/z.md" in problems[2] and "not written by this run" in problems[2]
+    assert all("make smoke" in p for p in problems)
+
+
+def test_without_a_committed_manifest_the_check_fails(tmp_path):
+    assert smoke.manifest_problems(_fake_run(tmp_path, {"data/x.json": "1"})) == [
+        "no committed reports/smoke/outputs.json: run `make smoke` and commit reports/smoke/"]
+
+
+def test_check_takes_the_tests_kept_run_and_falls_back_to_its_own(tmp_path, monkeypatch, capsys):
+    """``check --run DIR`` diffs the tests' smoke copy (kept by keep_run) without running the pipeline; a
+    missing DIR runs it, with a note."""
+    seen = []
+
+    @contextlib.contextmanager
+    def own_run(keep):
+        seen.append("own")
+        yield tmp_path / "own", [], 1.0, tmp_path / "own.log"
+
+    source = _fake_run(tmp_path / "src", {"data/x.json": "1"})
+    smoke.keep_run(source, tmp_path / "kept" / "smoke-run", 12.34)
+    assert json.loads((tmp_path / "kept" / "smoke-run.json").read_text()) == {"seconds": 12.3}
+
+    def fake_check_body(repo):
+        seen.append(repo.name)
+        raise RuntimeError("stop here")  # check() reports a RuntimeError as a failed smoke run
+
+    monkeypatch.setattr(smoke, "smoke_run", own_run)
+    monkeypatch.setattr(smoke, "dvc", lambda repo, *a: fake_check_body(repo))
+    assert smoke.check(tmp_path / "out1", keep=False, run_dir=tmp_path / "kept" / "smoke-run") == 1
+    assert seen == ["smoke-run"] and not (tmp_path / "kept" / "smoke-run").exists()  # used, then removed
+    seen.clear()
+    assert smoke.check(tmp_path / "out2", keep=False, run_dir=tmp_path / "missing") == 1
+    assert seen == ["own", "own"]

@@ -39,6 +39,7 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     ("configured.inverted_pendulum.model_file=old.xml", ["configured.inverted_pendulum.model_file", "'old.xml'",
                                                          "inverted_pendulum.xml", "python -m pipeline.compose"]),
 ])
+@pytest.mark.slow
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
@@ -56,6 +57,7 @@ def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_pa
     ("+configured.cartpole={kind: configured}", ["configured.cartpole", "not an experiment without a module"]),
     ("configured.inverted_pendulum.kind=other", ["configured.inverted_pendulum must be the registry entry"]),
 ])
+@pytest.mark.slow
 def test_the_registry_must_name_exactly_the_configured_experiments(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
@@ -67,6 +69,7 @@ def test_the_registry_must_name_exactly_the_configured_experiments(override, wor
 
 
 @pytest.mark.parametrize("stage", ["anchor", "generalise", "evaluate", "references"])
+@pytest.mark.slow
 def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, tmp_path):
     res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"],
               tmp_path)
@@ -77,11 +80,13 @@ def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, tmp_path):
     assert "Traceback" not in res.stderr + res.stdout
 
 
+@pytest.mark.slow
 def test_score_refuses_an_experiment_without_a_gym_section(tmp_path):
     res = run(["-m", "pipeline.score", "exp=cartpole", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"], tmp_path)
     assert res.returncode == 2 and "stage score runs configured experiments" in res.stderr
 
 
+@pytest.mark.slow
 def test_play_falls_back_to_the_free_camera(tmp_path):
     # the deployed policy file the pipeline commits (gym_metrics), played on Gymnasium's model, which names no
     # camera "track"

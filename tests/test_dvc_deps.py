@@ -14,8 +14,9 @@ Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
 - adding a module that no stage imports leaves every stage cached; changing a module makes stale
   exactly the stages that import it.
 
-With ``ZP_SMOKE_SNAPSHOT=<file>`` (``.ci/run``), the run's outputs are hashed into that file, and the
-smoke check (``ci/smoke.py check --reference <file>``) takes this run as its second, independent one.
+With ``ZP_SMOKE_RUN=<dir>`` (``.ci/run``), the reproduced copy is kept there, and the smoke check
+(``ci/smoke.py check --run <dir>``) diffs this run against the committed smoke results instead of
+running the pipeline once more.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ import os
 import shlex
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -82,9 +84,13 @@ def probed(tmp_path_factory):
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
     probe_dir = base / "probe"
     probe_dir.mkdir()
-    _run([str(BIN / "dvc"), "repro"], repo, probe_dir)
-    if os.environ.get("ZP_SMOKE_SNAPSHOT"):  # .ci/run: the smoke check compares its own run with this one
-        ci_smoke.write_snapshot(repo, Path(os.environ["ZP_SMOKE_SNAPSHOT"]))
+    start = time.perf_counter()
+    res = _run([str(BIN / "dvc"), "repro"], repo, probe_dir)
+    if os.environ.get("ZP_SMOKE_RUN"):  # .ci/run: the smoke check diffs this run instead of running its own
+        kept = Path(os.environ["ZP_SMOKE_RUN"])
+        ci_smoke.keep_run(repo, kept, time.perf_counter() - start)
+        (kept.parent / f"{kept.name}.log").write_text(f"$ dvc repro (tests/test_dvc_deps.py, probed)\n{res.stdout}"
+                                                        f"{res.stderr}")
     stages = {s.name: s for s in Repo(str(repo)).index.stages}
     by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
     records = {}

@@ -13,6 +13,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "own_plant.py"
 PAGE = ROOT / "docs" / "library.md"
@@ -45,6 +47,7 @@ def fenced_blocks(section: str, language: str) -> list[str]:
     return re.findall(rf"^```{language}\n(.*?)^```$", section, flags=re.DOTALL | re.MULTILINE)
 
 
+@pytest.mark.slow
 def test_the_example_runs_and_prints_what_the_page_shows():
     res = subprocess.run([sys.executable, str(EXAMPLE)], cwd=ROOT, capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, f"{EXAMPLE.name} exited {res.returncode}:\n{res.stderr[-3000:]}"

@@ -81,6 +81,7 @@ def pendulum_inputs(tmp_path_factory):
     return folder
 
 
+@pytest.mark.slow
 def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
@@ -105,6 +106,7 @@ def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
     assert "media/inverted_pendulum.gif" in res.stdout + res.stderr
 
 
+@pytest.mark.slow
 def test_render_draws_a_configured_experiments_learning_curve(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}

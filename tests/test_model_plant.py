@@ -181,6 +181,7 @@ def test_pd_sample_controllers_are_two_pd_laws():
         pd_controllers(0.02, [(1.0, np.nan)])
 
 
+@pytest.mark.slow
 def test_lqr_split_and_lqg_balance_the_pendulum():
     plant = ModelPlant(pendulum())
     ss = linearise_plant(plant)

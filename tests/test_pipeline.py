@@ -76,6 +76,7 @@ def test_params_yaml_is_the_composition_of_conf():
     assert committed == compose_params(), "params.yaml is stale: run `python -m pipeline.compose`"
 
 
+@pytest.mark.slow
 def test_compose_validate_accepts_params_yaml():
     res = run(["-m", "pipeline.compose", "--validate"])
     assert res.returncode == 0, res.stderr

@@ -167,6 +167,7 @@ def _random_control_states(plant, starts, controls) -> np.ndarray:
     return np.stack(states, axis=1)
 
 
+@pytest.mark.slow
 def test_scenery_changes_no_simulation(tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
     n, steps = 300, 200
@@ -209,6 +210,7 @@ def _evaluate(exp, theta, horizon: int, start=START) -> float:
                           horizon).returns[0])
 
 
+@pytest.mark.slow
 def test_play_prints_the_imitations_return(cart, capsys, tmp_path):
     exp, initial = cart
     path = tmp_path / "initial.json"
@@ -225,6 +227,7 @@ def test_play_prints_the_imitations_return(cart, capsys, tmp_path):
     assert float(out["return"]) == -(int(out["target_step"]) - 1)
 
 
+@pytest.mark.slow
 def test_play_with_a_video(cart, capsys, tmp_path):
     exp, initial = cart
     path = tmp_path / "initial.json"
@@ -235,6 +238,7 @@ def test_play_with_a_video(cart, capsys, tmp_path):
     assert float(out["return"]) == _evaluate(exp, initial["theta"], 10)
 
 
+@pytest.mark.slow
 def test_play_takes_hydra_style_arguments(cart, capsys, tmp_path):
     """``policy=... video=... start=[...]`` as the issue writes them, the same episode as the flags."""
     exp, initial = cart
@@ -253,6 +257,7 @@ def test_play_takes_hydra_style_arguments(cart, capsys, tmp_path):
     assert capsys.readouterr().err.startswith("error: cartpole.learners.reg.alpha (given as learner.alpha)")
 
 
+@pytest.mark.slow
 def test_play_a_history_a_job_directory_and_a_policy_file(cart, capsys, tmp_path):
     exp, initial = cart
     learner = dataclasses.replace(exp.learner()[1], updates=1, trials_per_update=4, horizon=40)

@@ -91,6 +91,7 @@ def test_uniform_starts_cover_the_box():
         UniformStarts((1.0,), (0.0,))
 
 
+@pytest.mark.slow
 def test_cartpole_trials_from_the_generalisation_box(tmp_path):
     import subprocess
     import sys

@@ -40,6 +40,7 @@ def test_every_study_preset_composes_at_the_papers_length(name):
                 load(compose(config_name="config", overrides=[f"+sweep={name}", f"{key}={value}"]))
 
 
+@pytest.mark.slow
 def test_the_estimator_arms_set_what_their_names_say():
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         tv = compose(config_name="config", overrides=["+arm=enac_tv-0.8"]).cartpole.learners.reg

@@ -127,6 +127,7 @@ def _root_callbacks() -> dict:
     return yaml.safe_load((CONF / "config.yaml").read_text())["hydra"]["callbacks"]
 
 
+@pytest.mark.slow
 def test_a_sweep_into_a_used_dir_is_refused_before_any_job(tmp_path):
     """The callbacks of conf/config.yaml, installed in a trivial app."""
     app = _hydra_app(tmp_path, {"a": 1, "hydra": {"callbacks": _root_callbacks()}})
