@@ -1066,6 +1066,59 @@ stages:
       outs:
         - data/analysis/${key}
 
+  generalise_model:   # every run's final policy from a slice of starts (the experiments with a generalise section)
+    foreach: ${generalised}
+    do:
+      cmd: ${python} -m pipeline.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/generalise/${key}
+      deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
+        - data/${key}/train
+        - pipeline/__init__.py
+        - pipeline/generalise.py
+        - pipeline/app.py
+        - pipeline/composition.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/jobs.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/history.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/parallel.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/step_rules.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.generalise
+        - policy_file
+        - ${key}.train.start
+      outs:
+        - data/generalise/${key}
+
   score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
     foreach: ${configured}
     do:
@@ -1232,6 +1285,7 @@ stages:
     cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data out_dir=reports
     deps:
       - data/analysis
+      - data/generalise
       - data/gym
       - pipeline/__init__.py
       - pipeline/app.py
@@ -1253,6 +1307,7 @@ stages:
       - zpolicy/streams.py
     params:
       - configured
+      - generalised
     metrics:
       - reports/metrics/gym.json:
           cache: false

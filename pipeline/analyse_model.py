@@ -68,10 +68,8 @@ def main(run: app.Run) -> None:
               "imitation": loop_summary(plant_ss, exp.controller, theta_imitation),
               "learned": [loop_summary(plant_ss, exp.controller, t) for t in finals], "deployed_run": best}
     roa = cfg.roa
-    centre = np.asarray(exp.start, float)
     xs, ys = roa.first.values(), roa.second.values()
-    grid = np.array([[*centre[: roa.first.coordinate], x, *centre[roa.first.coordinate + 1:]] for y in ys for x in xs])
-    grid[:, roa.second.coordinate] = np.repeat(ys, xs.size)
+    grid = exp.slice_starts(roa)
     result["roa"] = {"coordinates": [roa.first.coordinate, roa.second.coordinate], "first": xs.tolist(),
                      "second": ys.tolist(), "horizon": roa.horizon}
     for what, ctrl, theta in (("demonstrator", demonstrator, theta_demo),

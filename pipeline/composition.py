@@ -192,6 +192,19 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
                                   f"({model}) is the file {expected}: recompose params.yaml "
                                   "(python -m pipeline.compose), so that dvc.yaml's deps name the file the plant "
                                   "reads")
+    for n in configured:
+        if n in sections:  # dvc.yaml's generalise_model runs over generalised: it must list n iff n configures it
+            want = {"model_file": run.configured.get(n, {}).get("model_file")} \
+                if sections[n].generalise is not None else None
+            if run.generalised.get(n) != want:
+                raise ConfigError(f"generalised.{n} is {run.generalised.get(n)!r}, but {n}.generalise is "
+                                  f"{'set' if want else 'null'}: recompose params.yaml (python -m pipeline.compose), "
+                                  "so that dvc.yaml's stage generalise_model runs exactly the experiments that "
+                                  "configure it")
+    for n in run.generalised:
+        if n not in configured:
+            raise ConfigError(f"generalised.{n}: {n!r} is not a configured experiment "
+                              f"({', '.join(configured) or 'there is none'})")
     if run.variant is not None and run.exp in sections and run.variant not in sections[run.exp].learners:
         raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
                           f"{', '.join(sections[run.exp].learners)}")
@@ -226,6 +239,18 @@ def _model_file(*, _parent_, _root_):
         return None
 
 
+def _configuring(step: str, *, _root_):
+    """``${zpolicy_configuring:<step>}`` in conf/config.yaml: ``{name: {model_file}}`` of the configured experiments
+    whose section sets ``<step>`` (not null), for the foreach of that step's dvc.yaml stage (DVC cannot filter)."""
+    out = {}
+    registry = _root_.get("configured")
+    for name in (registry.keys() if hasattr(registry, "keys") else ()):
+        section = _root_.get(name)
+        if hasattr(section, "get") and section.get(step) is not None:
+            out[str(name)] = {"model_file": registry[name].get("model_file")}
+    return out
+
+
 def _register_resolvers() -> None:
     from omegaconf import OmegaConf
 
@@ -233,6 +258,8 @@ def _register_resolvers() -> None:
         OmegaConf.register_new_resolver("zpolicy_experiments", _help_experiments)
     if not OmegaConf.has_resolver("zpolicy_model_file"):
         OmegaConf.register_new_resolver("zpolicy_model_file", _model_file)
+    if not OmegaConf.has_resolver("zpolicy_configuring"):
+        OmegaConf.register_new_resolver("zpolicy_configuring", _configuring)
 
 
 def _as_typed(text: str, typed_as: dict) -> str:

@@ -64,7 +64,8 @@ def typed(cls, node, path: str):
     if missing:
         raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see "
                           "docs/configuration.md)")
-    nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])]
+    nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])
+              or _optional_dataclass(hints[n]) is not None]
     flat = [n for n in names if n not in nested]
     # a mapping of dataclasses may be empty where the schema's own default is (default_factory=dict)
     empty_ok = {f.name for f in dataclasses.fields(cls) if f.default_factory is dict}
@@ -96,7 +97,19 @@ def _dict_of_dataclass(hint) -> bool:
     return typing.get_origin(hint) is dict and len(args) == 2 and dataclasses.is_dataclass(args[1])
 
 
+def _optional_dataclass(hint):
+    """The dataclass of ``Optional[<dataclass>]`` (a section a config may set to null), else None."""
+    args = [a for a in typing.get_args(hint) if a is not type(None)]
+    if typing.get_origin(hint) is typing.Union and len(args) == 1 and len(typing.get_args(hint)) == 2 \
+            and dataclasses.is_dataclass(args[0]):
+        return args[0]
+    return None
+
+
 def _typed_nested(hint, node, path: str, may_be_empty: bool = False):
+    section = _optional_dataclass(hint)
+    if section is not None:
+        return None if plain(node) is None else typed(section, node, path)
     if not _dict_of_dataclass(hint):
         return typed(hint, node, path)
     node = plain(node)
@@ -208,6 +221,8 @@ class RunConfig:
     policy_file: Optional[str]
     # name -> registry entry of the experiments without code of their own (dvc.yaml's foreach; checked by load)
     configured: Dict[str, Any]
+    # name -> {model_file} of the configured experiments with a generalise section (derived; dvc.yaml's foreach)
+    generalised: Dict[str, Any]
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -1,10 +1,14 @@
 """Stage `generalise`: every learner's final policy of every run from a grid of start states.
 
-Reads ``train/<learner>/history.npz`` from ``in_dir``, or tests the one policy file given as
-``policy_file=<path>`` (a hand run; variant ``policy`` in ``generalise.json``). Success rule: the episode ends
-without failure and its final state lies in the target region of eq. 67. Writes
-``generalise.json``: per learner, the successes of every run, every start's result,
-and the totals.
+For the experiments that configure it: the cart-pole (``cartpole.generalise``, a grid of positions
+and angles) and every configured experiment with a ``generalise`` section (a slice over two start
+coordinates; params.yaml's ``generalised`` lists them for dvc.yaml). Reads every trained learner's
+history (``train/<learner>/history.npz``; a configured experiment's ``train/history.npz``) from
+``in_dir``, or tests the one policy file given as ``policy_file=<path>`` (a hand run; variant
+``policy`` in ``generalise.json``). Success rule (``rule`` in the file): the episode ends without
+failure and its final state lies in the target region (eq. 67 for the cart-pole; a configured
+plant's ``target`` rules). Writes ``generalise.json``: per learner, the successes of every run,
+every start's result, and the totals.
 """
 
 from __future__ import annotations
@@ -19,10 +23,11 @@ log = logging.getLogger(__name__)
 
 @app.stage("generalise", OUTPUTS)
 def main(run: app.Run) -> None:
-    """Generalisation test of the trained learners (exp=cartpole)."""
+    """Generalisation test of the trained learners (exp=cartpole, or a configured experiment with generalise)."""
     exp = run.experiment
-    result = {"rule": "no failure within the horizon and |x| <= target_x, |angle| <= target_angle at its end",
-              "horizon": exp.cfg.generalise.horizon, "variants": {}}
+    if getattr(exp.cfg, "generalise", None) is None:  # one line, exit 2 (pipeline.app)
+        raise AttributeError("generalise", name="generalise", obj=exp.cfg)
+    result = {"rule": exp.generalise_rule, "horizon": exp.cfg.generalise.horizon, "variants": {}}
     if run.config.policy_file is not None:  # one policy file instead of the learners
         from zpolicy.policy_file import read
 
@@ -30,7 +35,7 @@ def main(run: app.Run) -> None:
         result["policy"] = run.config.policy_file
     else:
         inputs = run.require_inputs("train/<learner>/history.npz")
-        thetas = {v: inputs.npz(f"train/{v}/history.npz")["theta"][:, -1] for v in sorted(exp.cfg.learners)}
+        thetas = {v: inputs.npz(exp.history_file(v))["theta"][:, -1] for v in exp.trained_learners}
     for v, theta in thetas.items():
         res = exp.generalise(theta)
         result["starts"] = res.pop("starts")

@@ -12,7 +12,9 @@ Reads ``<in_dir>/analysis/<experiment>/analysis.json`` (stage ``analyse_model``)
 experiment and writes ``metrics/models.json`` as ``{"models": {"<experiment>": {"<policy>": {spectral_radius,
 disk_margin_alpha, gain_margin_lower, gain_margin_upper, phase_margin_deg, roa_fraction}}}}`` for the
 demonstrator, the imitation and the deployed learned run (numbers only; a margin that does not exist is left
-out).
+out). For the experiments of ``generalised`` it adds to the learned row ``generalise_successes`` and
+``generalise_attempts``: every run's final policy from every start of the experiment's generalisation slice
+(``<in_dir>/generalise/<experiment>/generalise.json``, stage ``generalise_model``).
 """
 
 from __future__ import annotations
@@ -32,8 +34,12 @@ def main(run: app.Run) -> None:
     """Collect the scores of the configured experiments."""
     inputs = run.require_inputs("the scores of stage score and the analyses of stage analyse_model (data/)")
     table, scored_by = {}, {}
-    run.out.write_metrics("models", {name: _analysis(inputs.json(f"analysis/{name}/analysis.json"))
-                                     for name in run.config.configured})
+    models = {name: _analysis(inputs.json(f"analysis/{name}/analysis.json")) for name in run.config.configured}
+    for name in run.config.generalised:
+        variants = inputs.json(f"generalise/{name}/generalise.json")["variants"]
+        models[name]["learned"].update(generalise_successes=sum(v["successes"] for v in variants.values()),
+                                       generalise_attempts=sum(v["attempts"] for v in variants.values()))
+    run.out.write_metrics("models", models)
     for name in run.config.configured:
         score = inputs.json(f"gym/{name}/score.json")
         if score.get("env_id") is None:

@@ -68,11 +68,13 @@ def test_the_registry_must_name_exactly_the_configured_experiments(override, wor
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("stage", ["anchor", "generalise", "evaluate", "references"])
+@pytest.mark.parametrize("stage, override", [("anchor", None), ("generalise", "inverted_pendulum.generalise=null"),
+                                             ("evaluate", None), ("references", None)])
 @pytest.mark.slow
-def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, tmp_path):
-    res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"],
-              tmp_path)
+def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, override, tmp_path):
+    """generalise: an optional section of a configured experiment; set to null, the experiment has no such stage."""
+    res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}",
+               *([override] if override else [])], tmp_path)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2, res.stderr
     assert lines == [f"error: {stage}: experiment 'inverted_pendulum' does not configure this stage (it has no "
@@ -125,3 +127,37 @@ def test_the_model_file_is_a_path_dvc_can_track():
     assert tracked_model_file(str(inside)) == "zpolicy/plants/cartpole/cartpole.xml"
     with pytest.raises(ValueError, match="no such file"):
         tracked_model_file("no/such.xml")
+
+
+def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules():
+    """ConfiguredExperiment.generalise: the slice's starts (first fastest), a success per run and start."""
+    import numpy as np
+
+    from pipeline.composition import compose_config, load
+
+    run, sections = load(compose_config(["profile=smoke", "exp=inverted_pendulum"]), only_run_experiment=True)
+    assert run.generalised == {n: {"model_file": run.configured[n]["model_file"]}
+                               for n in ("inverted_pendulum", "inverted_double_pendulum")}
+    from pipeline.experiments import experiment_class
+
+    exp = experiment_class("inverted_pendulum")(sections["inverted_pendulum"], run.seed)
+    grid = exp.cfg.generalise
+    starts = exp.slice_starts(grid)
+    assert starts.shape == (grid.first.count * grid.second.count, 4)
+    np.testing.assert_array_equal(starts[: grid.first.count, grid.first.coordinate], grid.first.values())
+    np.testing.assert_array_equal(starts[:: grid.first.count, grid.second.coordinate], grid.second.values())
+    zero = np.zeros((2, exp.controller.n_params))  # u = 0: the pole falls from a tilted start, not from upright
+    res = exp.generalise(zero)
+    assert res["attempts"] == 2 * starts.shape[0] and res["success"].shape == (2, starts.shape[0])
+    tilted = np.abs(starts[:, 1]) > 0.1
+    assert not res["success"][:, tilted].any() and res["failed"][:, tilted].all()
+    assert exp.generalise_rule == "no failure within the horizon"
+
+
+@pytest.mark.slow
+def test_a_stale_generalised_entry_is_one_line(tmp_path):
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", "generalised={}",
+               f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    assert "generalised.inverted_pendulum is None" in lines[0] and "python -m pipeline.compose" in lines[0]

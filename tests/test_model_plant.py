@@ -107,6 +107,16 @@ def test_reward_forms_and_failure():
     np.testing.assert_array_equal(e, -batch.state()[:, :2])
 
 
+def test_states_in_target_reads_the_target_rules_from_each_state():
+    target = {"angle": Bound("qpos:hinge", -0.05, 0.05), "x": Bound("qpos:slider", None, 0.5)}
+    plant = ModelPlant(pendulum(target=target, reward=Reward("target", 1.0, {})))
+    states = np.array([[0.0, 0.0, 0.0, 0.0], [0.0, 0.1, 0.0, 0.0], [0.6, 0.0, 0.0, 0.0], [-5.0, -0.05, 1.0, 1.0]])
+    assert plant.states_in_target(states).tolist() == [True, False, False, True]
+    assert ModelPlant(pendulum()).states_in_target(states).tolist() == [True] * 4  # no target rule: every state
+    with pytest.raises(ValueError):
+        plant.states_in_target(np.array([[0.0, np.nan, 0.0, 0.0]]))
+
+
 @pytest.mark.parametrize("change, words", [
     ({"model": "no/such/file.xml"}, ["no/such/file.xml", "no such file"]),
     ({"model": "nosuchpackage:assets/x.xml"}, ["nosuchpackage", "not installed"]),

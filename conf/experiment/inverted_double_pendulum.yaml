@@ -80,6 +80,10 @@ analyse:                       # stage analyse_model: poles and margins on the l
     first: {coordinate: 0, low: -0.5, high: 0.5, count: 11}      # cart position, m
     second: {coordinate: 1, low: -0.2, high: 0.2, count: 11}     # (first) hinge angle, rad
     horizon: 500
+generalise:                    # stage generalise_model: every run's final policy from a slice of starts (the
+  first: {coordinate: 1, low: -0.3, high: 0.3, count: 7}      # others at train.start): first hinge angle, rad
+  second: {coordinate: 2, low: -0.3, high: 0.3, count: 7}     # second hinge angle, rad
+  horizon: 1000                # Gymnasium's episode length
 media:                         # stage media: media/inverted_double_pendulum.gif, the imitation beside the deployed run
   seconds: 5.0                 # simulated, noise-free from train.start
   camera: null                 # the model has no camera: a free camera placed by view

@@ -54,6 +54,10 @@ analyse:                       # stage analyse_model: poles and margins on the l
     first: {coordinate: 0, low: -0.5, high: 0.5, count: 11}      # cart position, m
     second: {coordinate: 1, low: -0.2, high: 0.2, count: 11}     # (first) hinge angle, rad
     horizon: 500
+generalise:                    # stage generalise_model: every run's final policy from a slice of starts (the
+  first: {coordinate: 1, low: -0.19, high: 0.19, count: 7}    # others at train.start): hinge angle, rad (fails at 0.2)
+  second: {coordinate: 3, low: -3.0, high: 3.0, count: 7}     # hinge angular velocity, rad/s
+  horizon: 1000                # Gymnasium's episode length
 media:                         # stage media: media/inverted_pendulum.gif, the imitation beside the deployed run
   seconds: 5.0                 # simulated, noise-free from train.start
   camera: null                 # the model has no camera: a free camera placed by view

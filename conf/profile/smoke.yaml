@@ -39,6 +39,7 @@ inverted_pendulum:
   gym: {episodes: 3}
   analyse:
     roa: {first: {count: 3}, second: {count: 3}, horizon: 100}
+  generalise: {first: {count: 3}, second: {count: 3}, horizon: 100}
 inverted_double_pendulum:
   learners:
     enac: {updates: 2, horizon: 100, trials_per_update: 8}
@@ -48,3 +49,4 @@ inverted_double_pendulum:
   gym: {episodes: 3}
   analyse:
     roa: {first: {count: 3}, second: {count: 3}, horizon: 100}
+  generalise: {first: {count: 3}, second: {count: 3}, horizon: 100}

@@ -352,12 +352,17 @@ def groups(params: dict) -> tuple[Group, list[Group]]:
     root = Group(config.RunConfig, [""], [params])
     found: dict[type, Group] = {}
     for name in params:
-        if not isinstance(params[name], dict) or name == "configured":
-            continue
+        if not isinstance(params[name], dict) or name in config.RunConfig.__dataclass_fields__:
+            continue  # the top-level mappings (configured, generalised) are keys of the root's table
         schema = experiments.experiment_class(name).schema
         hints = typing.get_type_hints(schema)
         for f in dataclasses.fields(schema):
             hint, node = hints[f.name], params[name][f.name]
+            optional = [a for a in typing.get_args(hint) if a is not type(None)]
+            if typing.get_origin(hint) is typing.Union and len(optional) == 1 and dataclasses.is_dataclass(optional[0]):
+                if node is None:  # an optional section set to null: nothing to list
+                    continue
+                hint = optional[0]
             if is_dict_of_dataclass(hint):
                 inner = typing.get_args(hint)[1]
                 for sub, subnode in node.items():

@@ -113,6 +113,11 @@ class Experiment:
         """Where stage ``train`` leaves ``learner``'s history.npz, relative to the experiment's data folder."""
         return f"train/{learner}/history.npz"
 
+    @property
+    def trained_learners(self) -> tuple:
+        """The learners dvc.yaml trains (the stages that read every learner's history read these)."""
+        return tuple(sorted(self.cfg.learners))
+
     # ------------------------------------------------------------------- stages
     def demonstrate(self) -> tuple[dict, dict]:
         """One demonstration: ``(arrays, summary)``, the contents of demo.npz and demo.json."""

@@ -237,6 +237,8 @@ class CartPoleExperiment(Experiment):
         result["steps_behind_lqr"] = {n: lqr_return - e["return"] for n, e in learned.items()}
         return result
 
+    generalise_rule = "no failure within the horizon and |x| <= target_x, |angle| <= target_angle at its end"
+
     def generalise(self, thetas: np.ndarray, grid: GeneraliseConfig | None = None) -> dict:
         """Every theta row (runs, d) from every start of ``grid`` (default ``generalise``).
 

@@ -6,8 +6,9 @@ Config section ``<name>`` (schema :class:`ConfiguredConfig`): the plant
 split exactly into one z-policy per input, both designed on the plant's own linearisation),
 the imitation, the training, the control analysis (``analyse``: a region-of-attraction slice over
 two start coordinates) and, optionally, the Gymnasium environment that scores the result
-(``gym.env_id``; null: not scored) and its clip (``media``). Stages: demonstrate, imitate, train, analyse_model,
-score, media, render.
+(``gym.env_id``; null: not scored), its clip (``media``) and the generalisation test of every run
+(``generalise``; null: none). Stages: demonstrate, imitate, train, analyse_model, score, media, render,
+and generalise for those that configure it (params.yaml's ``generalised``).
 """
 
 from __future__ import annotations
@@ -126,6 +127,13 @@ class RoaConfig:
 
 
 @dataclass
+class ModelGeneraliseConfig(RoaConfig):
+    """The generalisation test (stage ``generalise``): every run's final policy from each start of the slice
+    ``first`` x ``second`` (every other coordinate at ``train.start``) for ``horizon`` steps; a start succeeds
+    when the episode does not fail and ends inside the plant's target rules (with none: does not fail)."""
+
+
+@dataclass
 class ModelAnalyseConfig:
     """The control analysis (stage ``analyse_model``)."""
 
@@ -190,6 +198,7 @@ class ConfiguredConfig:
     gym: GymConfig
     analyse: ModelAnalyseConfig
     media: ModelMediaConfig
+    generalise: Optional[ModelGeneraliseConfig] = None   # null: the experiment has no stage generalise
 
     def __post_init__(self):
         try:  # every name the plant section uses, checked against the compiled model before any work
@@ -216,8 +225,9 @@ class ConfiguredConfig:
              f"plant.inputs: {', '.join(self.plant.inputs)})", self.policy.degrees)
         if self.demo.kind == "pd":
             need(len(self.demo.gains) == k, "demo.gains", f"{k} [kp, kd] pairs (one per input)", self.demo.gains)
-        for key, axis in (("analyse.roa.first", self.analyse.roa.first),
-                          ("analyse.roa.second", self.analyse.roa.second)):
+        slices = [("analyse.roa", self.analyse.roa)] + ([("generalise", self.generalise)] if self.generalise else [])
+        axes = [(f"{k}.{which}", getattr(grid, which)) for k, grid in slices for which in ("first", "second")]
+        for key, axis in axes:
             need(axis.coordinate < len(self.train.start), f"{key}.coordinate",
                  f"an index into train.start ({len(self.train.start)} values)", axis.coordinate)
         if self.gym.env_id is not None:
@@ -260,6 +270,44 @@ class ConfiguredExperiment(Experiment):
 
     def history_file(self, learner: str) -> str:
         return "train/history.npz"  # dvc.yaml's train_model trains the first learner into train/
+
+    @property
+    def trained_learners(self) -> tuple:
+        return (next(iter(self.cfg.learners)),)
+
+    def slice_starts(self, grid: RoaConfig) -> np.ndarray:
+        """The starts of a slice (``analyse.roa``, ``generalise``): ``grid.first`` varies fastest, every other
+        coordinate at ``train.start``; (second.count * first.count, len(train.start))."""
+        xs, ys = grid.first.values(), grid.second.values()
+        starts = np.tile(np.asarray(self.start, float), (xs.size * ys.size, 1))
+        starts[:, grid.first.coordinate] = np.tile(xs, ys.size)
+        starts[:, grid.second.coordinate] = np.repeat(ys, xs.size)
+        return starts
+
+    @property
+    def generalise_rule(self) -> str:
+        def rule(b) -> str:
+            parts = ([f"{b.low} <="] if b.low is not None else []) + [b.quantity] + \
+                ([f"<= {b.high}"] if b.high is not None else [])
+            return " ".join(parts)
+
+        rules = ", ".join(rule(b) for b in self.cfg.plant.target.values())
+        return f"no failure within the horizon{' and ' + rules + ' at its end' if rules else ''}"
+
+    def generalise(self, thetas: np.ndarray) -> dict:
+        """Every theta row (runs, d) from every start of ``generalise`` (:class:`ModelGeneraliseConfig`)."""
+        grid = self.cfg.generalise
+        starts = self.slice_starts(grid)
+        runs, n_starts = thetas.shape[0], starts.shape[0]
+        ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
+                      grid.horizon)
+        failed = np.asarray(ep.failed)
+        success = ~failed
+        success[success] = self.plant.states_in_target(np.asarray(ep.final_state)[success])
+        success = success.reshape(runs, n_starts)
+        return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
+                "successes": int(success.sum()), "attempts": int(success.size),
+                "failed": failed.reshape(runs, n_starts), "returns": np.asarray(ep.returns).reshape(runs, n_starts)}
 
     @property
     def clip_seconds(self) -> float:

@@ -49,14 +49,18 @@ def models_section(models: dict) -> list:
            "RK4), closed with each z-policy controller in state space (stage `analyse_model`): the closed loop's "
            "spectral radius, the disk margin and the classical margins at the plant input, and the share of the "
            "experiment's region-of-attraction slice (two start coordinates, `<experiment>.analyse.roa`) from which "
-           "the episode does not fail.", "",
-           "| experiment | policy | spectral radius | disk margin alpha | gain margin (lower, upper) | "
-           "phase margin, deg | region of attraction |", "|---|---|---|---|---|---|---|"]
+           "the episode does not fail. Generalisation (stage `generalise_model`, for the experiments with a "
+           "`<experiment>.generalise` slice): every learning run's final policy from every start of that slice, "
+           "successful when the episode does not fail (and ends inside the plant's target rules, if it has any).",
+           "", "| experiment | policy | spectral radius | disk margin alpha | gain margin (lower, upper) | "
+           "phase margin, deg | region of attraction | generalisation, every run |",
+           "|---|---|---|---|---|---|---|---|"]
     for name, rows in models.items():
         for what, r in rows.items():
             gm = f"{_fmt(r.get('gain_margin_lower'), 3)}, {_fmt(r.get('gain_margin_upper'), 3)}"
+            gen = f"{r['generalise_successes']} of {r['generalise_attempts']}" if "generalise_attempts" in r else "-"
             out.append(f"| {name} | {what} | {r['spectral_radius']:.4f} | {_fmt(r.get('disk_margin_alpha'), 3)} | "
-                       f"{gm} | {_fmt(r.get('phase_margin_deg'), 1)} | {100 * r['roa_fraction']:.0f} % |")
+                       f"{gm} | {_fmt(r.get('phase_margin_deg'), 1)} | {100 * r['roa_fraction']:.0f} % | {gen} |")
     return out + [""]
 
 

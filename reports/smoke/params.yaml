@@ -397,6 +397,18 @@ inverted_pendulum:
         high: 0.2
         count: 3
       horizon: 100
+  generalise:
+    first:
+      coordinate: 1
+      low: -0.19
+      high: 0.19
+      count: 3
+    second:
+      coordinate: 3
+      low: -3.0
+      high: 3.0
+      count: 3
+    horizon: 100
   media:
     seconds: 5.0
     camera: null
@@ -575,6 +587,18 @@ inverted_double_pendulum:
         high: 0.2
         count: 3
       horizon: 100
+  generalise:
+    first:
+      coordinate: 1
+      low: -0.3
+      high: 0.3
+      count: 3
+    second:
+      coordinate: 2
+      low: -0.3
+      high: 0.3
+      count: 3
+    horizon: 100
   media:
     seconds: 5.0
     camera: null
@@ -596,4 +620,9 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
+generalised:
+  inverted_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
+  inverted_double_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_double_pendulum.xml
 policy_file: null

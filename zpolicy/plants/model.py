@@ -192,6 +192,20 @@ class ModelPlant(MujocoPlant):
         """Rows of target quantities (N, k) inside every target bound."""
         return _inside(values, self.target_bounds)
 
+    def states_in_target(self, states: ArrayLike) -> np.ndarray:
+        """Whether each state row (qpos, or qpos then qvel) lies inside every target bound (all, with none)."""
+        states = np.asarray(states, dtype=float)
+        if states.ndim == 2 and states.shape[0] == 0:
+            return np.zeros(0, dtype=bool)
+        states = super().check_starts(states)
+        if not self.params.target:
+            return np.ones(states.shape[0], dtype=bool)
+        batch = self.batch(states.shape[0])
+        batch.reset(states)
+        if self.needs_positions:
+            batch.sim.forward()
+        return self.in_target(self.target.read(batch._read()))
+
 
 def _bounds(bounds) -> tuple[np.ndarray, np.ndarray]:
     bounds = list(bounds)
