@@ -248,7 +248,9 @@ def _configuring(step: str, *, _root_):
         section = _root_.get(name)
         if hasattr(section, "get") and section.get(step) is not None:
             out[str(name)] = {"model_file": registry[name].get("model_file")}
-    return out
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create(out)  # a container: OmegaConf.resolve (DVC's Hydra mode) refuses a plain dict
 
 
 def _register_resolvers() -> None:

@@ -77,6 +77,26 @@ def test_params_yaml_is_the_composition_of_conf():
 
 
 @pytest.mark.slow
+def test_dvcs_hydra_mode_composes_conf_as_the_pipeline_does(tmp_path):
+    """``dvc exp run -S`` composes conf/ in DVC's own process (``dvc.utils.hydra.compose_and_dump``, with the plugins
+    path of .dvc/config), which never imports the pipeline: it ended in UnsupportedInterpolationType for the
+    registry's resolvers, and then in UnsupportedValueType for a mapping one returned."""
+    import configparser
+
+    dvc_config = configparser.ConfigParser()
+    dvc_config.read(ROOT / ".dvc" / "config")
+    plugins = ROOT / dvc_config["hydra"]["plugins_path"]
+    out = tmp_path / "params.yaml"
+    code = ("import sys\nfrom dvc.utils.hydra import compose_and_dump\n"
+            f"compose_and_dump({str(out)!r}, {str(ROOT / 'conf')!r}, None, 'config', {str(plugins)!r}, [])\n"
+            "assert 'pipeline' in sys.modules\n")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    res = subprocess.run([PY, "-c", code], cwd=tmp_path, capture_output=True, text=True, timeout=120, env=env)
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert out.read_text() == (ROOT / "params.yaml").read_text()
+
+
+@pytest.mark.slow
 def test_compose_validate_accepts_params_yaml():
     res = run(["-m", "pipeline.compose", "--validate"])
     assert res.returncode == 0, res.stderr
