@@ -1072,6 +1072,7 @@ stages:
       cmd: ${python} -m pipeline.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/generalise/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
+        - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/generalise.py

@@ -4,8 +4,9 @@ For the experiments that configure it: the cart-pole (``cartpole.generalise``, a
 and angles) and every configured experiment with a ``generalise`` section (a slice over two start
 coordinates; params.yaml's ``generalised`` lists them for dvc.yaml). Reads every trained learner's
 history (``train/<learner>/history.npz``; a configured experiment's ``train/history.npz``) from
-``in_dir``, or tests the one policy file given as ``policy_file=<path>`` (a hand run; variant
-``policy`` in ``generalise.json``). Success rule (``rule`` in the file): the episode ends without
+``in_dir`` (for a configured experiment also the imitation, ``initial.json``, as variant ``imitation``),
+or tests the one policy file given as ``policy_file=<path>`` (a hand run; variant ``policy`` in
+``generalise.json``). Success rule (``rule`` in the file): the episode ends without
 failure and its final state lies in the target region (eq. 67 for the cart-pole; a configured
 plant's ``target`` rules). Writes ``generalise.json``: per learner, the successes of every run,
 every start's result, and the totals.
@@ -35,7 +36,8 @@ def main(run: app.Run) -> None:
         result["policy"] = run.config.policy_file
     else:
         inputs = run.require_inputs("train/<learner>/history.npz")
-        thetas = {v: inputs.npz(exp.history_file(v))["theta"][:, -1] for v in exp.trained_learners}
+        thetas = {"imitation": exp.check_initial(inputs.json("initial.json"))[None]} if exp.generalise_imitation else {}
+        thetas.update({v: inputs.npz(exp.history_file(v))["theta"][:, -1] for v in exp.trained_learners})
     for v, theta in thetas.items():
         res = exp.generalise(theta)
         result["starts"] = res.pop("starts")

@@ -12,9 +12,9 @@ Reads ``<in_dir>/analysis/<experiment>/analysis.json`` (stage ``analyse_model``)
 experiment and writes ``metrics/models.json`` as ``{"models": {"<experiment>": {"<policy>": {spectral_radius,
 disk_margin_alpha, gain_margin_lower, gain_margin_upper, phase_margin_deg, roa_fraction}}}}`` for the
 demonstrator, the imitation and the deployed learned run (numbers only; a margin that does not exist is left
-out). For the experiments of ``generalised`` it adds to the learned row ``generalise_successes`` and
-``generalise_attempts``: every run's final policy from every start of the experiment's generalisation slice
-(``<in_dir>/generalise/<experiment>/generalise.json``, stage ``generalise_model``).
+out). For the experiments of ``generalised`` it adds ``generalise_successes`` and ``generalise_attempts`` to
+the imitation's row and to the learned row (every run's final policy) from every start of the experiment's
+generalisation slice (``<in_dir>/generalise/<experiment>/generalise.json``, stage ``generalise_model``).
 """
 
 from __future__ import annotations
@@ -37,8 +37,10 @@ def main(run: app.Run) -> None:
     models = {name: _analysis(inputs.json(f"analysis/{name}/analysis.json")) for name in run.config.configured}
     for name in run.config.generalised:
         variants = inputs.json(f"generalise/{name}/generalise.json")["variants"]
-        models[name]["learned"].update(generalise_successes=sum(v["successes"] for v in variants.values()),
-                                       generalise_attempts=sum(v["attempts"] for v in variants.values()))
+        learned = [v for k, v in variants.items() if k != "imitation"]
+        for row, parts in (("imitation", [variants["imitation"]]), ("learned", learned)):
+            models[name][row].update(generalise_successes=sum(v["successes"] for v in parts),
+                                     generalise_attempts=sum(v["attempts"] for v in parts))
     run.out.write_metrics("models", models)
     for name in run.config.configured:
         score = inputs.json(f"gym/{name}/score.json")

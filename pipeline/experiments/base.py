@@ -113,6 +113,9 @@ class Experiment:
         """Where stage ``train`` leaves ``learner``'s history.npz, relative to the experiment's data folder."""
         return f"train/{learner}/history.npz"
 
+    # stage generalise also tests the imitation (initial.json), beside the trained learners (the configured plants)
+    generalise_imitation = False
+
     @property
     def trained_learners(self) -> tuple:
         """The learners dvc.yaml trains (the stages that read every learner's history read these)."""

@@ -271,6 +271,8 @@ class ConfiguredExperiment(Experiment):
     def history_file(self, learner: str) -> str:
         return "train/history.npz"  # dvc.yaml's train_model trains the first learner into train/
 
+    generalise_imitation = True
+
     @property
     def trained_learners(self) -> tuple:
         return (next(iter(self.cfg.learners)),)

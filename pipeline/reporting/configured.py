@@ -50,8 +50,9 @@ def models_section(models: dict) -> list:
            "spectral radius, the disk margin and the classical margins at the plant input, and the share of the "
            "experiment's region-of-attraction slice (two start coordinates, `<experiment>.analyse.roa`) from which "
            "the episode does not fail. Generalisation (stage `generalise_model`, for the experiments with a "
-           "`<experiment>.generalise` slice): every learning run's final policy from every start of that slice, "
-           "successful when the episode does not fail (and ends inside the plant's target rules, if it has any).",
+           "`<experiment>.generalise` slice): the imitation and every learning run's final policy from every start of "
+           "that slice, successful when the episode does not fail (and ends inside the plant's target rules, if it "
+           "has any).",
            "", "| experiment | policy | spectral radius | disk margin alpha | gain margin (lower, upper) | "
            "phase margin, deg | region of attraction | generalisation, every run |",
            "|---|---|---|---|---|---|---|---|"]
