@@ -121,6 +121,24 @@ class Experiment:
         """The learners dvc.yaml trains (the stages that read every learner's history read these)."""
         return tuple(sorted(self.cfg.learners))
 
+    def grid_outcomes(self, thetas: np.ndarray, starts: np.ndarray, horizon: int, ends_in_target,
+                      nthread: int = 1) -> dict:
+        """Every theta row (runs, d) from every start row, ``horizon`` steps: what stage generalise writes.
+
+        A start succeeds when the episode does not fail and ``ends_in_target`` (final states of the episodes
+        that did not fail -> bools) holds.
+        """
+        runs, n_starts = thetas.shape[0], starts.shape[0]
+        ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
+                      horizon, nthread=nthread)
+        failed = np.asarray(ep.failed)
+        success = ~failed
+        success[success] = ends_in_target(np.asarray(ep.final_state)[success])
+        success = success.reshape(runs, n_starts)
+        return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
+                "successes": int(success.sum()), "attempts": int(success.size),
+                "failed": failed.reshape(runs, n_starts), "returns": np.asarray(ep.returns).reshape(runs, n_starts)}
+
     # ------------------------------------------------------------------- stages
     def demonstrate(self) -> tuple[dict, dict]:
         """One demonstration: ``(arrays, summary)``, the contents of demo.npz and demo.json."""

@@ -246,14 +246,8 @@ class CartPoleExperiment(Experiment):
         the target region of eq. 67 (:func:`zpolicy.plants.cartpole.in_target`).
         """
         grid = grid or self.cfg.generalise
-        starts = grid.starts()
-        runs, n_starts = thetas.shape[0], starts.shape[0]
-        ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
-                      grid.horizon, nthread=2)
-        success = (~ep.failed & in_target(self.cfg.plant, ep.final_state)).reshape(runs, n_starts)
-        return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
-                "successes": int(success.sum()), "attempts": int(success.size),
-                "failed": ep.failed.reshape(runs, n_starts), "returns": ep.returns.reshape(runs, n_starts)}
+        return self.grid_outcomes(thetas, grid.starts(), grid.horizon, lambda final: in_target(self.cfg.plant, final),
+                                  nthread=2)
 
     def episode_outcome(self, episode) -> dict:
         """Return, outcome ("failed", "reached target" or "did not reach the target"), steps, the first

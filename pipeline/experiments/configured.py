@@ -299,17 +299,7 @@ class ConfiguredExperiment(Experiment):
     def generalise(self, thetas: np.ndarray) -> dict:
         """Every theta row (runs, d) from every start of ``generalise`` (:class:`ModelGeneraliseConfig`)."""
         grid = self.cfg.generalise
-        starts = self.slice_starts(grid)
-        runs, n_starts = thetas.shape[0], starts.shape[0]
-        ep = evaluate(self.plant, self.controller, np.repeat(thetas, n_starts, axis=0), np.tile(starts, (runs, 1)),
-                      grid.horizon)
-        failed = np.asarray(ep.failed)
-        success = ~failed
-        success[success] = self.plant.states_in_target(np.asarray(ep.final_state)[success])
-        success = success.reshape(runs, n_starts)
-        return {"starts": starts, "success": success, "successes_per_run": success.sum(axis=1),
-                "successes": int(success.sum()), "attempts": int(success.size),
-                "failed": failed.reshape(runs, n_starts), "returns": np.asarray(ep.returns).reshape(runs, n_starts)}
+        return self.grid_outcomes(thetas, self.slice_starts(grid), grid.horizon, self.plant.states_in_target)
 
     @property
     def clip_seconds(self) -> float:
