@@ -785,6 +785,7 @@ stages:
       - reports/metrics/references.json
       - reports/metrics/gym.json
       - reports/metrics/models.json
+      - reports/metrics/model_references.json
       - reports/media              # every experiment's clips (stages media_*), each named in the report
       - reports/figures            # every experiment's figures (stages fig3, fig4_5, fig_analysis, render_model)
       - reports/studies           # committed by `make studies`, never run by dvc repro
@@ -1064,12 +1065,12 @@ stages:
         - ${key}.analyse
         - ${key}.train.start
       outs:
-        - data/analysis/${key}
+        - data/analysis/${key}/analysis.json
 
   generalise_model:   # every run's final policy from a slice of starts (the experiments with a generalise section)
     foreach: ${generalised}
     do:
-      cmd: ${python} -m pipeline.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/generalise/${key}
+      cmd: ${python} -m pipeline.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
@@ -1118,7 +1119,63 @@ stages:
         - policy_file
         - ${key}.train.start
       outs:
-        - data/generalise/${key}
+        - data/analysis/${key}/generalise.json
+
+  references_model:   # the full-state LQR, the demonstrator, the imitation and the deployed run: return, 5 % errors (the experiments with a references section)
+    foreach: ${referenced}
+    do:
+      cmd: ${python} -m pipeline.references ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
+      deps:
+        - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
+        - data/${key}/demo.json
+        - data/${key}/initial.json
+        - data/${key}/train
+        - pipeline/__init__.py
+        - pipeline/references.py
+        - pipeline/app.py
+        - pipeline/composition.py
+        - pipeline/config.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/experiments/configured.py
+        - pipeline/io.py
+        - pipeline/jobs.py
+        - pipeline/numerics.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/gym.py
+        - zpolicy/history.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/parallel.py
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
+        - zpolicy/policy.py
+        - zpolicy/references.py
+        - zpolicy/rollout.py
+        - zpolicy/step_rules.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.references
+        - ${key}.train.start
+      outs:
+        - data/analysis/${key}/references.json
 
   score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
     foreach: ${configured}
@@ -1285,8 +1342,7 @@ stages:
   gym_metrics:   # every configured experiment's Gymnasium score and control analysis in metrics files, its deployed policy beside them
     cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data out_dir=reports
     deps:
-      - data/analysis
-      - data/generalise
+      - data/analysis   # analysis.json of every configured experiment, generalise.json and references.json of those with the step
       - data/gym
       - pipeline/__init__.py
       - pipeline/app.py
@@ -1309,8 +1365,11 @@ stages:
     params:
       - configured
       - generalised
+      - referenced
     metrics:
       - reports/metrics/gym.json:
+          cache: false
+      - reports/metrics/model_references.json:
           cache: false
       - reports/metrics/models.json:
           cache: false

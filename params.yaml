@@ -409,6 +409,17 @@ inverted_pendulum:
       high: 3.0
       count: 7
     horizon: 1000
+  references:
+    q:
+    - 1.0
+    - 10.0
+    - 0.1
+    - 0.1
+    r: 1.0
+    perturbations:
+    - 0.05
+    draws: 200
+    horizon: 1000
   media:
     seconds: 5.0
     camera: null
@@ -599,6 +610,19 @@ inverted_double_pendulum:
       high: 0.3
       count: 7
     horizon: 1000
+  references:
+    q:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 0.0
+    - 0.0
+    - 0.0
+    r: 1.0
+    perturbations:
+    - 0.05
+    draws: 200
+    horizon: 1000
   media:
     seconds: 5.0
     camera: null
@@ -621,6 +645,11 @@ out_dir: null
 timings: null
 resume: false
 generalised:
+  inverted_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
+  inverted_double_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_double_pendulum.xml
+referenced:
   inverted_pendulum:
     model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
   inverted_double_pendulum:

@@ -24,6 +24,7 @@ timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timin
 resume: false    # with -m and an existing hydra.sweep.dir started with the same overrides: keep the complete jobs, rerun the others; refused for a single run
 configured: {}     # filled by the experiments with no module of their own (conf/registry/configured.yaml): dvc.yaml's *_model stages run over its keys
 generalised: ${zpolicy_configuring:generalise}   # derived: {name: {model_file}} of the configured experiments whose generalise section is set; dvc.yaml's generalise_model runs over its keys
+referenced: ${zpolicy_configuring:references}    # derived: {name: {model_file}} of the configured experiments whose references section is set; dvc.yaml's references_model runs over its keys
 policy_file: null  # a policy file (train writes policies/run_<i>.json) that a hand run of generalise/evaluate tests instead of in_dir's learners; refused if made for another experiment, degrees, exploration mode or plant
 
 hydra:

@@ -192,23 +192,29 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
                                   f"({model}) is the file {expected}: recompose params.yaml "
                                   "(python -m pipeline.compose), so that dvc.yaml's deps name the file the plant "
                                   "reads")
-    for n in configured:
-        if n in sections:  # dvc.yaml's generalise_model runs over generalised: it must list n iff n configures it
-            want = {"model_file": run.configured.get(n, {}).get("model_file")} \
-                if sections[n].generalise is not None else None
-            if run.generalised.get(n) != want:
-                raise ConfigError(f"generalised.{n} is {run.generalised.get(n)!r}, but {n}.generalise is "
-                                  f"{'set' if want else 'null'}: recompose params.yaml (python -m pipeline.compose), "
-                                  "so that dvc.yaml's stage generalise_model runs exactly the experiments that "
-                                  "configure it")
-    for n in run.generalised:
-        if n not in configured:
-            raise ConfigError(f"generalised.{n}: {n!r} is not a configured experiment "
-                              f"({', '.join(configured) or 'there is none'})")
+    for mapping, step, stage in OPTIONAL_STEPS:  # dvc.yaml's <stage> runs over <mapping>: n iff n configures <step>
+        listed = getattr(run, mapping)
+        for n in configured:
+            if n in sections:
+                want = {"model_file": run.configured.get(n, {}).get("model_file")} \
+                    if getattr(sections[n], step) is not None else None
+                if listed.get(n) != want:
+                    raise ConfigError(f"{mapping}.{n} is {listed.get(n)!r}, but {n}.{step} is "
+                                      f"{'set' if want else 'null'}: recompose params.yaml (python -m "
+                                      f"pipeline.compose), so that dvc.yaml's stage {stage} runs exactly the "
+                                      "experiments that configure it")
+        for n in listed:
+            if n not in configured:
+                raise ConfigError(f"{mapping}.{n}: {n!r} is not a configured experiment "
+                                  f"({', '.join(configured) or 'there is none'})")
     if run.variant is not None and run.exp in sections and run.variant not in sections[run.exp].learners:
         raise ConfigError(f"variant {run.variant!r} is not one of {run.exp}.learners: "
                           f"{', '.join(sections[run.exp].learners)}")
     return run, sections
+
+
+# (params.yaml mapping, the configured experiments' optional section, the dvc.yaml stage that runs over the mapping)
+OPTIONAL_STEPS = (("generalised", "generalise", "generalise_model"), ("referenced", "references", "references_model"))
 
 
 def _help_experiments(*, _root_) -> str:

@@ -223,6 +223,8 @@ class RunConfig:
     configured: Dict[str, Any]
     # name -> {model_file} of the configured experiments with a generalise section (derived; dvc.yaml's foreach)
     generalised: Dict[str, Any]
+    # name -> {model_file} of the configured experiments with a references section (derived; dvc.yaml's foreach)
+    referenced: Dict[str, Any]
 
     def __post_init__(self):
         need(self.seed >= 0, "seed", "an int >= 0", self.seed)

@@ -14,7 +14,12 @@ disk_margin_alpha, gain_margin_lower, gain_margin_upper, phase_margin_deg, roa_f
 demonstrator, the imitation and the deployed learned run (numbers only; a margin that does not exist is left
 out). For the experiments of ``generalised`` it adds ``generalise_successes`` and ``generalise_attempts`` to
 the imitation's row and to the learned row (every run's final policy) from every start of the experiment's
-generalisation slice (``<in_dir>/generalise/<experiment>/generalise.json``, stage ``generalise_model``).
+generalisation slice (``<in_dir>/analysis/<experiment>/generalise.json``, stage ``generalise_model``).
+
+For the experiments of ``referenced`` it reads ``<in_dir>/analysis/<experiment>/references.json`` (stage
+``references_model``) and writes ``metrics/model_references.json`` as ``{"model_references": {"<experiment>":
+{"<policy>": {return, perturbed_<p>pct_median_return, perturbed_<p>pct_failure_fraction}}}}`` for the full-state
+LQR, the demonstrator, the imitation and the deployed learned run.
 """
 
 from __future__ import annotations
@@ -23,7 +28,8 @@ import logging
 
 from pipeline import app
 
-OUTPUTS = ("metrics/gym.json", "metrics/models.json", "policies/")
+OUTPUTS = ("metrics/gym.json", "metrics/models.json", "metrics/model_references.json", "policies/")
+REFERENCE_ROWS = ("lqr", "demonstrator", "imitation", "learned")
 MARGINS = ("disk_margin_alpha", "gain_margin_lower", "gain_margin_upper", "phase_margin_deg")
 KEYS = ("mean", "std", "min", "episodes", "full_length", "env_steps", "demonstrator_mean", "imitation_mean")
 log = logging.getLogger(__name__)
@@ -36,12 +42,15 @@ def main(run: app.Run) -> None:
     table, scored_by = {}, {}
     models = {name: _analysis(inputs.json(f"analysis/{name}/analysis.json")) for name in run.config.configured}
     for name in run.config.generalised:
-        variants = inputs.json(f"generalise/{name}/generalise.json")["variants"]
+        variants = inputs.json(f"analysis/{name}/generalise.json")["variants"]
         learned = [v for k, v in variants.items() if k != "imitation"]
         for row, parts in (("imitation", [variants["imitation"]]), ("learned", learned)):
             models[name][row].update(generalise_successes=sum(v["successes"] for v in parts),
                                      generalise_attempts=sum(v["attempts"] for v in parts))
     run.out.write_metrics("models", models)
+    references = {name: _references(inputs.json(f"analysis/{name}/references.json"))
+                  for name in run.config.referenced}
+    run.out.write_metrics("model_references", references)
     for name in run.config.configured:
         score = inputs.json(f"gym/{name}/score.json")
         if score.get("env_id") is None:
@@ -61,6 +70,20 @@ def main(run: app.Run) -> None:
     for env_id, row in table.items():
         log.info("%s (%s): mean %.1f, %d/%d episodes to the time limit, %d environment steps", env_id,
                  scored_by[env_id], row["mean"], row["full_length"], row["episodes"], row["env_steps"])
+
+
+def _references(result: dict) -> dict:
+    """The numbers of one references.json (references_model): return and perturbed returns of each controller."""
+    out = {}
+    for what in REFERENCE_ROWS:
+        entry = result[what]
+        row = {"return": entry["return"]}
+        for k, v in entry.items():
+            if k.startswith("perturbed_"):
+                row[f"{k}_median_return"] = v["median_return"]
+                row[f"{k}_failure_fraction"] = v["failure_fraction"]
+        out[what] = row
+    return out
 
 
 def _analysis(result: dict) -> dict:

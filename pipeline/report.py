@@ -41,6 +41,8 @@ def build(inputs: Folder, params: dict) -> str:
     out += ["## Control analysis", ""] + paper.analysis_section(inputs.metrics("analysis"))
     out += ["## Gymnasium", ""] + configured.gym_section(inputs.metrics("gym"))
     out += ["### Control analysis of the configured plants", ""] + configured.models_section(models)
+    out += ["### References for the configured plants", ""] + configured.references_section(
+        inputs.metrics("model_references"))
     out += ["### Learning of the configured plants", ""] + configured.figures_section(root, list(models))
     out += ["## Studies", ""] + studies.studies_section(root / "studies")
     out += ["## Beyond the paper's settings", ""] + studies.best_section(root / "studies")

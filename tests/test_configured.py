@@ -68,11 +68,13 @@ def test_the_registry_must_name_exactly_the_configured_experiments(override, wor
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("stage, override", [("anchor", None), ("generalise", "inverted_pendulum.generalise=null"),
-                                             ("evaluate", None), ("references", None)])
+@pytest.mark.parametrize("stage, override", [("anchor", "inverted_pendulum.references=null"),
+                                             ("generalise", "inverted_pendulum.generalise=null"),
+                                             ("evaluate", None), ("references", "inverted_pendulum.references=null")])
 @pytest.mark.slow
 def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, override, tmp_path):
-    """generalise: an optional section of a configured experiment; set to null, the experiment has no such stage."""
+    """generalise, references (and anchor, which reads references): optional sections of a configured experiment;
+    set to null, the experiment has no such stage."""
     res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}",
                *([override] if override else [])], tmp_path)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
@@ -161,3 +163,28 @@ def test_a_stale_generalised_entry_is_one_line(tmp_path):
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     assert "generalised.inverted_pendulum is None" in lines[0] and "python -m pipeline.compose" in lines[0]
+
+
+@pytest.mark.parametrize("override, words", [
+    ("inverted_pendulum.references.q=[1,1]", ["inverted_pendulum.references.q", "4 weights"]),
+    ("inverted_pendulum.references.r=0", ["inverted_pendulum.references.r", "> 0"]),
+    ("inverted_pendulum.references.perturbations=[]", ["inverted_pendulum.references.perturbations", "non-empty"]),
+])
+@pytest.mark.slow
+def test_a_bad_references_key_is_one_line_naming_it(override, words, tmp_path):
+    res = run(["-m", "pipeline.references", "exp=inverted_pendulum", override, f"in_dir={tmp_path}",
+               f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    for word in words:
+        assert word in lines[0], res.stderr
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+def test_a_stale_referenced_entry_is_one_line(tmp_path):
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", "referenced={}",
+               f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    assert "referenced.inverted_pendulum is None" in lines[0] and "references_model" in lines[0]

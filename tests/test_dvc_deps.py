@@ -43,7 +43,8 @@ PROBE = Path(__file__).resolve().parent / "probe"
 CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
 # (configured: every stage checks its keys against the experiments it is handed; dvc.yaml's foreach reads it)
-PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured", "generalised"}
+PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured", "generalised",
+            "referenced"}
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
 # dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
 NOT_INPUTS = {"params.yaml", "dvc.lock"}
@@ -231,7 +232,8 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
     _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
     new = {f"{g}@pendulum_copy"
-           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "generalise_model", "score",
+           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "generalise_model",
+                         "references_model", "score",
                      "media_model", "render_model")}
     assert dvc_status(repo) == new | {"gym_metrics"}
     _run([str(BIN / "dvc"), "repro"], repo)

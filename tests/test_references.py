@@ -172,3 +172,74 @@ def test_an_exploding_perturbed_policy_is_a_failure_with_finite_returns(cartpole
 def test_bad_arguments_are_refused_by_name(plant, lqr_gain, call, message):
     with pytest.raises(ValueError, match=message):
         call(plant, lqr_gain)
+
+
+# The generic full-state feedback (any MuJoCo plant with nq == nv): on the cart-pole it must be the cart-pole's own
+# episodes, and on a configured Gymnasium plant its LQR must stabilise MuJoCo's linearisation.
+
+def test_linear_feedback_episodes_are_the_cartpoles_own(plant, lqr_gain):
+    from zpolicy.references import linear_feedback_episodes
+
+    starts = np.array([START4, [0.0, 0.1, 0.0, 0.0], [0.0, 0.9, 0.0, 0.0]])  # the last one fails
+    want = state_feedback_episodes(plant, lqr_gain, starts, 300)
+    got = linear_feedback_episodes(plant, np.ravel(lqr_gain), starts, 300, np.zeros(4))
+    assert want[1].tolist() == [False, False, True]
+    for a, b in zip(want, got):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_state_gain_perturbation_is_the_cartpoles_gain_perturbation(plant, lqr_gain):
+    from zpolicy.references import state_gain_perturbation
+
+    want = gain_perturbation(plant, lqr_gain, START4, 200, 0.3, 40, seed=3)
+    got = state_gain_perturbation(plant, np.ravel(lqr_gain), np.zeros(4), START4, 200, 0.3, 40, seed=3)
+    np.testing.assert_array_equal(want.returns, got.returns)
+    np.testing.assert_array_equal(want.failed, got.failed)
+    assert 0 < got.failure_fraction < 1  # 30 % errors: some copies fail, so the comparison sees both outcomes
+
+
+@pytest.fixture(scope="module")
+def gym_pendulum():
+    from pipeline.composition import compose_config, load
+    from pipeline.experiments import experiment_class
+
+    run, sections = load(compose_config(["profile=smoke", "exp=inverted_pendulum"]), only_run_experiment=True)
+    return experiment_class("inverted_pendulum")(sections["inverted_pendulum"], run.seed)
+
+
+def test_full_state_lqr_stabilises_the_linearisation_and_balances_the_plant(gym_pendulum):
+    from zpolicy.analysis import linearise_plant
+    from zpolicy.references import full_state_lqr, linear_feedback_episodes
+
+    plant = gym_pendulum.plant
+    ss = linearise_plant(plant)
+    K = full_state_lqr(ss, [1.0, 10.0, 0.1, 0.1], 1.0)
+    closed = np.asarray(ss.A) - np.asarray(ss.B) @ K[None]
+    assert np.abs(np.linalg.eigvals(closed)).max() < 1.0
+    returns, failed, _ = linear_feedback_episodes(plant, K, [[0.0, 0.1, 0.0, 0.0]], 300, np.zeros(4))
+    assert not failed[0] and returns[0] == 300.0  # Gymnasium's alive reward, 1 per step
+    returns, failed, _ = linear_feedback_episodes(plant, np.zeros(4), [[0.0, 0.1, 0.0, 0.0]], 300, np.zeros(4))
+    assert failed[0] and returns[0] < 300.0       # no control: the tilted pole falls
+
+
+@pytest.mark.parametrize("q, r, message", [([1.0, 1.0], 1.0, "q must be 4 finite weights"),
+                                           ([1.0, -1.0, 0.0, 0.0], 1.0, "q must be 4 finite weights"),
+                                           ([1.0, 1.0, 0.0, 0.0], 0.0, "r must be finite and > 0")])
+def test_full_state_lqr_refuses_bad_weights_by_name(gym_pendulum, q, r, message):
+    from zpolicy.analysis import linearise_plant
+    from zpolicy.references import full_state_lqr
+
+    with pytest.raises(ValueError, match=message):
+        full_state_lqr(linearise_plant(gym_pendulum.plant), q, r)
+
+
+def test_linear_feedback_refuses_wrong_shapes(gym_pendulum):
+    from zpolicy.references import linear_feedback_episodes
+
+    plant = gym_pendulum.plant
+    with pytest.raises(ValueError, match="starts must be finite rows of 4"):
+        linear_feedback_episodes(plant, np.zeros(4), [[0.0, 0.1]], 10, np.zeros(4))
+    with pytest.raises(ValueError, match=r"K must be finite, \(4,\) or \(1, 4\)"):
+        linear_feedback_episodes(plant, np.zeros(3), [[0.0, 0.1, 0.0, 0.0]], 10, np.zeros(4))
+    with pytest.raises(ValueError, match="point must be 4 finite"):
+        linear_feedback_episodes(plant, np.zeros(4), [[0.0, 0.1, 0.0, 0.0]], 10, np.zeros(2))

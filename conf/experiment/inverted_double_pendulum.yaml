@@ -84,6 +84,12 @@ generalise:                    # stage generalise_model: every run's final polic
   first: {coordinate: 1, low: -0.3, high: 0.3, count: 7}      # others at train.start): first hinge angle, rad
   second: {coordinate: 2, low: -0.3, high: 0.3, count: 7}     # second hinge angle, rad
   horizon: 1000                # Gymnasium's episode length
+references:                    # stage references_model: what the learned policy is measured against
+  q: [1.0, 1.0, 1.0, 0.0, 0.0, 0.0]   # the weights the demonstrator was rounded from
+  r: 1.0                       # the LQR's control weight (full state, true velocities: the anchor)
+  perturbations: [0.05]        # relative errors: every gain (z-policy parameter) x (1 + 0.05 z)
+  draws: 200                   # perturbed copies of each controller, noise-free from train.start
+  horizon: 1000                # Gymnasium's episode length
 media:                         # stage media: media/inverted_double_pendulum.gif, the imitation beside the deployed run
   seconds: 5.0                 # simulated, noise-free from train.start
   camera: null                 # the model has no camera: a free camera placed by view

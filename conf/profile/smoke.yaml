@@ -40,6 +40,7 @@ inverted_pendulum:
   analyse:
     roa: {first: {count: 3}, second: {count: 3}, horizon: 100}
   generalise: {first: {count: 3}, second: {count: 3}, horizon: 100}
+  references: {draws: 10, horizon: 100}
 inverted_double_pendulum:
   learners:
     enac: {updates: 2, horizon: 100, trials_per_update: 8}
@@ -50,3 +51,4 @@ inverted_double_pendulum:
   analyse:
     roa: {first: {count: 3}, second: {count: 3}, horizon: 100}
   generalise: {first: {count: 3}, second: {count: 3}, horizon: 100}
+  references: {draws: 10, horizon: 100}

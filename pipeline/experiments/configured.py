@@ -6,9 +6,11 @@ Config section ``<name>`` (schema :class:`ConfiguredConfig`): the plant
 split exactly into one z-policy per input, both designed on the plant's own linearisation),
 the imitation, the training, the control analysis (``analyse``: a region-of-attraction slice over
 two start coordinates) and, optionally, the Gymnasium environment that scores the result
-(``gym.env_id``; null: not scored), its clip (``media``) and the generalisation test of every run
-(``generalise``; null: none). Stages: demonstrate, imitate, train, analyse_model, score, media, render,
-and generalise for those that configure it (params.yaml's ``generalised``).
+(``gym.env_id``; null: not scored), its clip (``media``), the generalisation test of every run
+(``generalise``; null: none) and the references (``references``: a full-state LQR anchor and every
+controller under relative errors of its gains; null: none). Stages: demonstrate, imitate, train,
+analyse_model, score, media, render, and generalise and references for those that configure them
+(params.yaml's ``generalised`` and ``referenced``); anchor by hand, with ``references``.
 """
 
 from __future__ import annotations
@@ -141,6 +143,28 @@ class ModelAnalyseConfig:
 
 
 @dataclass
+class ModelReferencesConfig:
+    """What the learned policy is measured against (stage ``references_model``): a full-state discrete LQR on
+    MuJoCo's linearisation (the anchor: it reads every position and velocity, the z-policies only their inputs),
+    and every controller's fragility under random relative errors of its parameters (gains)."""
+
+    q: List[float]                 # the LQR's diagonal state weights, 2 nv values (dq then qvel)
+    r: float                       # its control weight
+    perturbations: List[float]     # relative errors: every z-policy parameter (LQR gain) x (1 + rel z), z ~ N(0, 1)
+    draws: int                     # perturbed controllers per size, noise-free from train.start
+    horizon: int                   # steps of every episode
+
+    def __post_init__(self):
+        need(len(self.q) >= 1 and finite(*self.q) and min(self.q) >= 0, "q", "a list of finite weights >= 0",
+             self.q)
+        need(finite(self.r) and self.r > 0, "r", "finite and > 0", self.r)
+        need(len(self.perturbations) >= 1 and finite(*self.perturbations) and min(self.perturbations) > 0,
+             "perturbations", "a non-empty list of finite numbers > 0", self.perturbations)
+        need(self.draws >= 1, "draws", ">= 1", self.draws)
+        need(self.horizon >= 1, "horizon", ">= 1", self.horizon)
+
+
+@dataclass
 class ViewConfig:
     """A free camera: it looks at ``lookat`` from ``distance``, turned by ``azimuth`` and ``elevation`` (degrees)."""
 
@@ -199,6 +223,7 @@ class ConfiguredConfig:
     analyse: ModelAnalyseConfig
     media: ModelMediaConfig
     generalise: Optional[ModelGeneraliseConfig] = None   # null: the experiment has no stage generalise
+    references: Optional[ModelReferencesConfig] = None   # null: the experiment has no stage references_model
 
     def __post_init__(self):
         try:  # every name the plant section uses, checked against the compiled model before any work
@@ -230,6 +255,13 @@ class ConfiguredConfig:
         for key, axis in axes:
             need(axis.coordinate < len(self.train.start), f"{key}.coordinate",
                  f"an index into train.start ({len(self.train.start)} values)", axis.coordinate)
+        if self.references is not None:
+            full = 2 * plant.model.nv
+            need(len(self.references.q) == full, "references.q", f"{full} weights (2 nv: dq then qvel)",
+                 self.references.q)
+            need(plant.model.nq == plant.model.nv, "references", "a model with nq == nv (hinge and slide joints: "
+                 f"full-state feedback on qpos), the model has nq={plant.model.nq}, nv={plant.model.nv}",
+                 "set")
         if self.gym.env_id is not None:
             need(len(self.gym.inputs) == k, "gym.inputs", f"{k} observation inputs (one per z-policy)", self.gym.inputs)
 
@@ -300,6 +332,71 @@ class ConfiguredExperiment(Experiment):
         """Every theta row (runs, d) from every start of ``generalise`` (:class:`ModelGeneraliseConfig`)."""
         grid = self.cfg.generalise
         return self.grid_outcomes(thetas, self.slice_starts(grid), grid.horizon, self.plant.states_in_target)
+
+    references_outputs = ("references.json",)
+
+    def _lqr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The full-state LQR of ``references`` on MuJoCo's linearisation: its gain, the linearisation's point and
+        ``train.start`` as a full state row (a start of qpos only has qvel 0)."""
+        from zpolicy.analysis import linearise_plant
+        from zpolicy.references import full_state_lqr
+
+        ref, plant = self.cfg.references, self.plant
+        if ref is None:  # one line, exit 2 (pipeline.app)
+            raise AttributeError("references", name="references", obj=self.cfg)
+        try:
+            K = full_state_lqr(linearise_plant(plant), ref.q, ref.r)
+        except ValueError as err:
+            raise ValueError(f"{self.name}.references: {err}") from None
+        start = np.zeros(plant.model.nq + plant.model.nv)
+        start[: len(self.start)] = self.start
+        return K, plant.params.start.centre(plant.model), start
+
+    def anchor(self) -> dict:
+        """anchor.json (a hand run of stage ``anchor``): the return of ``references``' full-state LQR from
+        ``train.start``; dvc.yaml's ``references_model`` records the same LQR beside the learned policy."""
+        from zpolicy.references import linear_feedback_episodes
+
+        K, point, start = self._lqr()
+        ref = self.cfg.references
+        returns, _, _ = linear_feedback_episodes(self.plant, K, start[None], ref.horizon, point)
+        return {"gain": K.tolist(), "q": list(ref.q), "r": ref.r, "return": float(returns[0]), "horizon": ref.horizon}
+
+    def references(self, inputs) -> dict:
+        """``references.json``: the full-state LQR (the anchor), the demonstrator, the imitation and the deployed
+        learned run (the best final evaluation, as ``score`` deploys): each one's return from ``train.start`` and,
+        per relative error size, the median return and failure fraction of ``draws`` perturbed copies."""
+        from zpolicy.controllers import SumController
+        from zpolicy.references import linear_feedback_episodes, parameter_perturbation, state_gain_perturbation
+
+        ref, plant = self.cfg.references, self.plant
+        K, point, start = self._lqr()
+        key = lambda rel: f"perturbed_{rel * 100:g}pct"   # noqa: E731
+
+        def summary(result) -> dict:
+            return {"median_return": float(result.median_return), "failure_fraction": float(result.failure_fraction)}
+
+        returns, failed, _ = linear_feedback_episodes(plant, K, start[None], ref.horizon, point)
+        lqr = {"gain": K.tolist(), "q": list(ref.q), "r": ref.r, "return": float(returns[0]),
+               "failed": bool(failed[0])}
+        lqr.update({key(rel): summary(state_gain_perturbation(plant, K, point, start, ref.horizon, rel, ref.draws,
+                                                              seed=self.seed)) for rel in ref.perturbations})
+        demo = inputs.json("demo.json")
+        history = inputs.npz(self.history_file(self.trained_learners[0]))
+        best = int(np.argmax(np.asarray(history["eval_reward"])[:, -1]))
+        rows = {"demonstrator": (SumController(tuple(demo["degrees"]), self.controller.sigma),
+                                 np.asarray(demo["theta"], float)),
+                "imitation": (self.controller, self.check_initial(inputs.json("initial.json"))),
+                "learned": (self.controller, np.asarray(history["theta"])[best, -1])}
+        out = {"lqr": lqr, "start": start.tolist(), "horizon": ref.horizon, "deployed_run": best}
+        for what, (ctrl, theta) in rows.items():
+            ep = evaluate(plant, ctrl, theta[None], start[None], ref.horizon)
+            row = {"return": float(ep.returns[0]), "failed": bool(ep.failed[0])}
+            row.update({key(rel): summary(parameter_perturbation(plant, ctrl, theta, start, ref.horizon, rel,
+                                                                 ref.draws, seed=self.seed))
+                        for rel in ref.perturbations})
+            out[what] = row
+        return out
 
     @property
     def clip_seconds(self) -> float:

@@ -65,6 +65,28 @@ def models_section(models: dict) -> list:
     return out + [""]
 
 
+def references_section(references: dict) -> list:
+    """The configured experiments' references (stage references_model, collected in metrics/model_references.json)."""
+    if not references:
+        return ["No configured experiment has a `references` section.", ""]
+    sizes = sorted({k[len("perturbed_"):-len("_failure_fraction")] for rows in references.values()
+                    for r in rows.values() for k in r if k.endswith("_failure_fraction")})
+    head = " | ".join(f"{p} errors: median return, failing" for p in sizes)
+    out = ["What each configured experiment's learned policy is measured against (stage `references_model`, for the "
+           "experiments with a `<experiment>.references` section): a full-state discrete LQR designed on MuJoCo's "
+           "linearisation (`zpolicy.references.full_state_lqr`; it reads every position and velocity, the z-policies "
+           "only their inputs), the demonstrator, the imitation and the deployed learned run. Each one's noise-free "
+           "return from `train.start` over `references.horizon` steps (the plant's reward), and the median return and "
+           "the share of failing episodes of `references.draws` copies whose every gain (z-policy parameter) is "
+           "multiplied by (1 + rel z), z ~ N(0, 1).", "",
+           f"| experiment | controller | return | {head} |", "|---|---|---|" + "---|" * len(sizes)]
+    for name, rows in references.items():
+        for what, r in rows.items():
+            cells = " | ".join(f"{_fmt(r[f'perturbed_{p}_median_return'], 1)}, "
+                               f"{100 * r[f'perturbed_{p}_failure_fraction']:.1f} %" for p in sizes)
+            out.append(f"| {name} | {what} | {_fmt(r['return'], 1)} | {cells} |")
+    return out + [""]
+
 
 def figures_section(root, configured: list) -> list:
     """Each configured experiment's learning curve ``figures/<name>_learning.png`` (stage ``render_model``)."""
