@@ -31,8 +31,9 @@ test: setup  ## run the test suite
 test-fast: setup  ## the tests not marked slow (the edit loop, about 30 s); `make test` runs them all
 	$(BIN)/python -m pytest -m "not slow"
 
-lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/
+lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/; mypy's ([tool.mypy]) on the library and the pipeline
 	$(BIN)/ruff check zpolicy pipeline tests ci
+	$(BIN)/mypy
 
 repro: setup  ## regenerate every figure and metric (the full pipeline), then print the stage wall times
 	$(BIN)/python -m pipeline.compose --check

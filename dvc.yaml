@@ -23,18 +23,16 @@ vars:
 
 stages:
   demonstrate:
-    foreach:   # each experiment and the package of its plant (zpolicy/plants/<plant>/: code and MJCF)
-      cartpole: {experiment: cartpole, plant: cartpole}
-      robot: {experiment: robot, plant: ball_interception}
+    foreach: ${modules}   # the experiments with a module of their own, each with its plant's package (zpolicy/plants/<plant>/)
     do:
-      cmd: ${python} -m pipeline.demonstrate ${app} exp=${item.experiment} out_dir=data/${item.experiment}
+      cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
         - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/composition.py
         - pipeline/config.py
         - pipeline/demonstrate.py
-        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/io.py
@@ -68,26 +66,24 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item.experiment}.plant
-        - ${item.experiment}.demo
-        - ${item.experiment}.train.start    # the robot's demonstration starts there (the cart-pole's at demo.start)
+        - ${key}.plant
+        - ${key}.demo
+        - ${key}.train.start    # the robot's demonstration starts there (the cart-pole's at demo.start)
       outs:
-        - data/${item.experiment}/demo.npz
-        - data/${item.experiment}/demo.json
+        - data/${key}/demo.npz
+        - data/${key}/demo.json
 
   imitate:
-    foreach:   # each experiment and the package of its plant (zpolicy/plants/<plant>/: code and MJCF)
-      cartpole: {experiment: cartpole, plant: cartpole}
-      robot: {experiment: robot, plant: ball_interception}
+    foreach: ${modules}   # the experiments with a module of their own, each with its plant's package (zpolicy/plants/<plant>/)
     do:
-      cmd: ${python} -m pipeline.imitate ${app} exp=${item.experiment} in_dir=data/${item.experiment} out_dir=data/${item.experiment}
+      cmd: ${python} -m pipeline.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
       deps:
-        - data/${item.experiment}/demo.npz
+        - data/${key}/demo.npz
         - pipeline/__init__.py
         - pipeline/app.py
         - pipeline/composition.py
         - pipeline/config.py
-        - pipeline/experiments/${item.experiment}.py
+        - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/imitate.py
@@ -122,19 +118,15 @@ stages:
         - zpolicy/streams.py
       params:
         - seed
-        - ${item.experiment}.plant
-        - ${item.experiment}.policy
-        - ${item.experiment}.imitate
-        - ${item.experiment}.train.start
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.imitate
+        - ${key}.train.start
       outs:
-        - data/${item.experiment}/initial.json
+        - data/${key}/initial.json
 
   train:
-    foreach:
-      cartpole-reg: {experiment: cartpole, variant: reg, plant: cartpole}
-      cartpole-unreg: {experiment: cartpole, variant: unreg, plant: cartpole}
-      robot-enac: {experiment: robot, variant: enac, plant: ball_interception}
-      robot-no_line_search: {experiment: robot, variant: no_line_search, plant: ball_interception}  # the paper's 14 x 5
+    foreach: ${trained}   # every learner of those: {experiment, variant, plant} (robot-no_line_search: the paper's 14 x 5)
     do:
       cmd: >-
         ${python} -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
@@ -292,9 +284,7 @@ stages:
 
   evaluate:
     # before and after learning, under the plant's capture rule and robot.evaluate.rules, and the keep test
-    foreach:
-      robot-enac: {experiment: robot, variant: enac, plant: ball_interception}
-      robot-no_line_search: {experiment: robot, variant: no_line_search, plant: ball_interception}
+    foreach: ${evaluated}   # every learner of those with an evaluate section
     do:
       cmd: >-
         ${python} -m pipeline.evaluate ${app} exp=${item.experiment} variant=${item.variant} in_dir=data/${item.experiment}
@@ -584,7 +574,11 @@ stages:
     outs:
       - reports/media/cartpole_reg.gif:
           cache: false
+      - reports/media/cartpole_reg.mp4:
+          cache: false
       - reports/media/cartpole_unreg.gif:
+          cache: false
+      - reports/media/cartpole_unreg.mp4:
           cache: false
 
   media_robot:
@@ -640,6 +634,8 @@ stages:
       - robot.train.start
     outs:
       - reports/media/robot.gif:
+          cache: false
+      - reports/media/robot.mp4:
           cache: false
 
   fig3:
@@ -868,6 +864,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/numerics.py
@@ -918,6 +915,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/imitate.py
         - pipeline/io.py
         - pipeline/jobs.py
@@ -970,6 +968,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/metrics.py
@@ -1029,6 +1028,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/numerics.py
@@ -1083,6 +1083,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/numerics.py
@@ -1138,6 +1139,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/numerics.py
@@ -1166,6 +1168,7 @@ stages:
         - zpolicy/policy.py
         - zpolicy/references.py
         - zpolicy/rollout.py
+        - zpolicy/state_feedback.py
         - zpolicy/step_rules.py
         - zpolicy/streams.py
       params:
@@ -1193,6 +1196,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/numerics.py
@@ -1248,6 +1252,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/io.py
         - pipeline/jobs.py
         - pipeline/media.py
@@ -1287,6 +1292,8 @@ stages:
       outs:
         - reports/media/${key}.gif:
             cache: false
+        - reports/media/${key}.mp4:
+            cache: false
 
   render_model:   # a figure: the first learner's returns per update (figures/<name>_learning.png)
     foreach: ${configured}
@@ -1302,6 +1309,7 @@ stages:
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
+        - pipeline/experiments/configured_schema.py
         - pipeline/figures.py
         - pipeline/io.py
         - pipeline/jobs.py

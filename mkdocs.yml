@@ -73,6 +73,7 @@ nav:
       - zpolicy.analysis: api/analysis.md
       - zpolicy.linearise: api/linearise.md
       - zpolicy.references: api/references.md
+      - zpolicy.state_feedback: api/state_feedback.md
       - zpolicy.policy_file: api/policy_file.md
       - zpolicy.demonstrators: api/demonstrators.md
       - zpolicy.streams: api/streams.md

@@ -1,3 +1,10 @@
+modules:
+  cartpole:
+    kind: module
+    plant: cartpole
+  robot:
+    kind: module
+    plant: ball_interception
 cartpole:
   plant:
     mass_cart: 1.0
@@ -644,6 +651,32 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
+trained:
+  cartpole-reg:
+    experiment: cartpole
+    variant: reg
+    plant: cartpole
+  cartpole-unreg:
+    experiment: cartpole
+    variant: unreg
+    plant: cartpole
+  robot-enac:
+    experiment: robot
+    variant: enac
+    plant: ball_interception
+  robot-no_line_search:
+    experiment: robot
+    variant: no_line_search
+    plant: ball_interception
+evaluated:
+  robot-enac:
+    experiment: robot
+    variant: enac
+    plant: ball_interception
+  robot-no_line_search:
+    experiment: robot
+    variant: no_line_search
+    plant: ball_interception
 generalised:
   inverted_pendulum:
     model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml

@@ -22,6 +22,9 @@ in_dir: null     # folder a stage reads its inputs from (set by dvc.yaml); null:
 out_dir: null    # folder a stage writes into (set by dvc.yaml); null: the Hydra run directory
 timings: null    # folder for the stage's wall-time record (dvc.yaml: logs/timings); null: the run directory
 resume: false    # with -m and an existing hydra.sweep.dir started with the same overrides: keep the complete jobs, rerun the others; refused for a single run
+modules: {}        # filled by the experiments with a module of their own (conf/registry/<name>.yaml): dvc.yaml's demonstrate and imitate run over its keys
+trained: ${zpolicy_learners:}             # derived: {<name>-<learner>: {experiment, variant, plant}} of every learner of the experiments in modules; dvc.yaml's train runs over its keys
+evaluated: ${zpolicy_learners:evaluate}   # derived: the same for the experiments in modules with an evaluate section; dvc.yaml's evaluate runs over its keys
 configured: {}     # filled by the experiments with no module of their own (conf/registry/configured.yaml): dvc.yaml's *_model stages run over its keys
 generalised: ${zpolicy_configuring:generalise}   # derived: {name: {model_file}} of the configured experiments whose generalise section is set; dvc.yaml's generalise_model runs over its keys
 referenced: ${zpolicy_configuring:references}    # derived: {name: {model_file}} of the configured experiments whose references section is set; dvc.yaml's references_model runs over its keys

@@ -13,6 +13,7 @@ Writes ``analysis.json``.
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 import numpy as np
 
@@ -62,6 +63,7 @@ def main(run: app.Run) -> None:
     history = inputs.npz("train/history.npz")
     finals = np.asarray(history["theta"])[:, -1]
     best = int(np.argmax(np.asarray(history["eval_reward"])[:, -1]))
+    result: dict[str, Any]
     result = {"linearisation": {"states": plant_ss.nstates, "dt": float(plant_ss.dt),
                                 "open_loop_spectral_radius": float(np.abs(np.linalg.eigvals(plant_ss.A)).max())},
               "demonstrator": loop_summary(plant_ss, demonstrator, theta_demo),

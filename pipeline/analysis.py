@@ -10,6 +10,8 @@ policies and counts.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from zpolicy import analysis as za
@@ -53,6 +55,7 @@ def analyse(exp, initial: dict, anchor: dict, histories: dict) -> tuple[dict, di
     prediction, long_horizon, finals = {}, {}, {}
     disturbed = np.array([list(cfg.disturbance)])
     start = exp.start[None]
+    unstable: Any  # a mask of radii >= 1 per learner, then a list of changes per group
     for v, h in histories.items():
         horizon = exp.cfg.learners[v].horizon
         radius = za.closed_loop_spectral_radius(plant_ss, exp.controller, h["theta"])  # (runs, U+1)

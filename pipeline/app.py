@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
+from typing import NoReturn
 
 from pipeline import experiments, numerics
 from zpolicy import lifeline
@@ -179,7 +180,7 @@ def _report_numerics(stage_name: str) -> None:
         log.info("numerics: %s", numerics.describe(current))
 
 
-def _fail(message: str, status: int):
+def _fail(message: str, status: int) -> NoReturn:
     """One line on stderr and the exit status; SystemExit passes through Hydra's error report."""
     print(message, file=sys.stderr, flush=True)
     raise SystemExit(status)
@@ -191,7 +192,7 @@ def _one_line(err: BaseException) -> str:
     return " ".join(text.split()) or type(err).__name__
 
 
-def _interrupted(name: str, run: Run | None):
+def _interrupted(name: str, run: Run | None) -> NoReturn:
     """Ctrl-C: remove what the stage wrote, say so in one line, exit 130 (128 + SIGINT, as a shell does)."""
     if run is None:
         _fail(f"interrupted: {name}; nothing written", 130)

@@ -8,6 +8,7 @@ and the check of a single run's config before Hydra starts (:func:`_precheck`).
 from __future__ import annotations
 
 import re
+from typing import Any, cast
 
 from pipeline import experiments
 from pipeline.config import ConfigError, RunConfig, plain, typed
@@ -129,7 +130,7 @@ def _composition_error(err: Exception, overrides: list) -> str:
     if missing and "/" in missing:
         group, option = missing.rsplit("/", 1)
         key = next((k for k in typed_keys if k.split("@", 1)[0] == group), group)
-        options = list(err.options or []) or _group_options(group)
+        options = list(cast(MissingConfigException, err).options or []) or _group_options(group)
         return f"{key}: no option {option!r}" + (f"; options: {', '.join(options)}" if options else "")
     unknown = re.match(r"Could not override '([^']+)'", text)
     if unknown:
@@ -192,6 +193,34 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
                                   f"({model}) is the file {expected}: recompose params.yaml "
                                   "(python -m pipeline.compose), so that dvc.yaml's deps name the file the plant "
                                   "reads")
+    own = [n for n in names if not experiments.is_configured(n)]
+    for n in own:
+        if n not in run.modules:
+            raise ConfigError(f"modules.{n} is missing: pipeline/experiments/{n}.py makes {n} an experiment with a "
+                              f"module of its own, so its defaults list must begin with "
+                              f"`- /registry@_global_.modules.{n}: {n}` (conf/registry/{n}.yaml; dvc.yaml's "
+                              "demonstrate, imitate, train and evaluate run over it)")
+    for n, entry in run.modules.items():
+        if n not in own:
+            raise ConfigError(f"modules.{n}: {n!r} is not an experiment with a module of its own "
+                              f"({', '.join(own) or 'there is none'})")
+        plant = entry.get("plant") if isinstance(entry, dict) else None
+        if not isinstance(entry, dict) or set(entry) != {"kind", "plant"} or entry["kind"] != "module" \
+                or not isinstance(plant, str) or not (ROOT / "zpolicy" / "plants" / plant / "__init__.py").is_file():
+            raise ConfigError(f"modules.{n} must be the registry entry {{kind: module, plant: <a package of "
+                              f"zpolicy/plants/>}} (conf/registry/{n}.yaml), got {entry!r}")
+    want: Any  # the trained/evaluated mapping, then per configured experiment its entry (or None)
+    for mapping, step in (("trained", None), ("evaluated", "evaluate")):
+        want = {f"{n}-{v}": {"experiment": n, "variant": v, "plant": run.modules[n]["plant"]}
+                for n in run.modules if n in sections and (step is None or getattr(sections[n], step, None) is not None)
+                for v in sections[n].learners}
+        got = {k: v for k, v in getattr(run, mapping).items() if v.get("experiment") in sections} \
+            if all(isinstance(v, dict) for v in getattr(run, mapping).values()) else None
+        if got != want:
+            raise ConfigError(f"{mapping} is {dict(getattr(run, mapping))!r}, but the learners of the experiments "
+                              f"{'with an ' + step + ' section ' if step else ''}are {sorted(want)}: recompose "
+                              "params.yaml (python -m pipeline.compose), so that dvc.yaml's stage "
+                              f"{'train' if step is None else step} runs exactly them")
     for mapping, step, stage in OPTIONAL_STEPS:  # dvc.yaml's <stage> runs over <mapping>: n iff n configures <step>
         listed = getattr(run, mapping)
         for n in configured:
@@ -259,6 +288,25 @@ def _configuring(step: str, *, _root_):
     return OmegaConf.create(out)  # a container: OmegaConf.resolve (DVC's Hydra mode) refuses a plain dict
 
 
+def _learners(step: str | None = None, *, _root_):
+    """``${zpolicy_learners:[<step>]}`` in conf/config.yaml: ``{<name>-<learner>: {experiment, variant, plant}}``
+    for every learner of the experiments in ``modules`` (with ``<step>``: of those whose section sets it), for the
+    foreach of dvc.yaml's train (evaluate); ``plant`` is the experiment's registry entry's."""
+    out = {}
+    registry = _root_.get("modules")
+    for name in (registry.keys() if hasattr(registry, "keys") else ()):
+        section = _root_.get(name)
+        learners: Any = section.get("learners") if hasattr(section, "get") else None
+        if not hasattr(learners, "keys") or (step is not None and section.get(step) is None):
+            continue
+        plant = registry[name].get("plant") if hasattr(registry[name], "get") else None
+        for learner in learners.keys():
+            out[f"{name}-{learner}"] = {"experiment": str(name), "variant": str(learner), "plant": plant}
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create(out)
+
+
 def _register_resolvers() -> None:
     from omegaconf import OmegaConf
 
@@ -268,6 +316,8 @@ def _register_resolvers() -> None:
         OmegaConf.register_new_resolver("zpolicy_model_file", _model_file)
     if not OmegaConf.has_resolver("zpolicy_configuring"):
         OmegaConf.register_new_resolver("zpolicy_configuring", _configuring)
+    if not OmegaConf.has_resolver("zpolicy_learners"):
+        OmegaConf.register_new_resolver("zpolicy_learners", _learners)
 
 
 def _as_typed(text: str, typed_as: dict) -> str:

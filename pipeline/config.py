@@ -14,7 +14,7 @@ import dataclasses
 import math
 import typing
 from dataclasses import dataclass
-from typing import Any, Dict, List, Optional
+from typing import Any, Dict, List, Optional, cast
 
 import numpy as np
 from omegaconf import DictConfig, ListConfig, OmegaConf
@@ -73,7 +73,7 @@ def typed(cls, node, path: str):
     schema_cls = dataclasses.make_dataclass(f"{cls.__name__}Schema", [(n, _omega_type(hints[n])) for n in flat])
     try:
         merged = OmegaConf.merge(OmegaConf.structured(schema_cls), {n: node[n] for n in flat})
-        values.update(OmegaConf.to_container(merged))
+        values.update(cast("dict[str, Any]", OmegaConf.to_container(merged)))  # a structured DictConfig's
     except OmegaConfBaseException as err:
         key = getattr(err, "full_key", None) or ""
         raise ConfigError(f"{path}.{key}: {_message(err)}") from None
@@ -219,6 +219,12 @@ class RunConfig:
     timings: Optional[str]
     resume: bool
     policy_file: Optional[str]
+    # name -> registry entry {kind: module, plant} of the experiments with a module (dvc.yaml's foreach; load checks)
+    modules: Dict[str, Any]
+    # <name>-<learner> -> {experiment, variant, plant} of every learner of those (derived; dvc.yaml's train)
+    trained: Dict[str, Any]
+    # the same for the experiments of modules with an evaluate section (derived; dvc.yaml's evaluate)
+    evaluated: Dict[str, Any]
     # name -> registry entry of the experiments without code of their own (dvc.yaml's foreach; checked by load)
     configured: Dict[str, Any]
     # name -> {model_file} of the configured experiments with a generalise section (derived; dvc.yaml's foreach)

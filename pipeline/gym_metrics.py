@@ -25,6 +25,7 @@ LQR, the demonstrator, the imitation and the deployed learned run.
 from __future__ import annotations
 
 import logging
+from typing import Any
 
 from pipeline import app
 
@@ -39,6 +40,9 @@ log = logging.getLogger(__name__)
 def main(run: app.Run) -> None:
     """Collect the scores of the configured experiments."""
     inputs = run.require_inputs("the scores of stage score and the analyses of stage analyse_model (data/)")
+    table: dict[str, dict[str, Any]]
+    scored_by: dict[str, str]
+    row: Any  # a name of the models' rows, then one of the table's
     table, scored_by = {}, {}
     models = {name: _analysis(inputs.json(f"analysis/{name}/analysis.json")) for name in run.config.configured}
     for name in run.config.generalised:

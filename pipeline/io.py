@@ -344,6 +344,7 @@ class Folder:
 
     def _declares(self, name: str) -> bool:
         """``name`` is a declared output, or lies in a declared folder (a declared name ending in ``/``)."""
+        assert self.declared is not None  # asked only of an output folder with declared names
         return name in self.declared or any(d.endswith("/") and name.startswith(d) for d in self.declared)
 
     def _target(self, name: str) -> Path:

@@ -8,8 +8,10 @@ deployed run (``<experiment>.gif``, the run with the best final evaluation, as s
 deploys). Every panel is one noise-free episode from the training start
 (:func:`zpolicy.render.render_episode`), ``Experiment.clip_seconds`` long, ``FPS`` frames per
 simulated second, ``PANEL`` pixels, captioned with the policy, its return and the time
-(:func:`zpolicy.render.caption`). Rendering, captions and GIF encoding are deterministic, so the
-same policies give the same bytes.
+(:func:`zpolicy.render.caption`). Each clip is written twice: ``<clip>.gif`` (plays everywhere, also in
+GitHub's Markdown) and ``<clip>.mp4`` beside it (H.264, a tenth of the size or less;
+:func:`zpolicy.render.mp4_bytes`, extra ``video``). Rendering, captions and both encodings are
+deterministic, so the same policies give the same bytes.
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ import logging
 import numpy as np
 
 from pipeline import app
-from zpolicy.render import caption, gif_bytes, render_episode
+from zpolicy.render import caption, gif_bytes, mp4_bytes, render_episode
 
 FPS = 10              # frames per simulated second (one per control step where 10 does not divide the control rate)
 PANEL = (320, 240)    # width, height of each panel, pixels
@@ -84,7 +86,8 @@ def main(run: app.Run) -> None:
         frames = side_by_side(*panels)
         name = f"media/{stem}.gif"
         run.out.write_bytes(name, gif_bytes(frames, fps))
-        log.info("%s: %d frames, outcomes %s", name, frames.shape[0],
+        run.out.write_bytes(f"media/{stem}.mp4", mp4_bytes(frames, fps))
+        log.info("%s (and .mp4): %d frames, outcomes %s", name, frames.shape[0],
                  "; ".join(f"{o['outcome']} (return {o['return']:.0f})" for o in outcomes))
 
 

@@ -45,6 +45,7 @@ import json
 import re
 import sys
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 
@@ -318,7 +319,7 @@ def _as_typed(text: str, typed_as: dict) -> str:
 def _compose(overrides: list) -> dict:
     from omegaconf import OmegaConf
 
-    return OmegaConf.to_container(app.compose_config(overrides), resolve=True)
+    return cast(dict, OmegaConf.to_container(app.compose_config(overrides), resolve=True))  # a DictConfig's
 
 
 def _job_overrides(job: Path) -> list:

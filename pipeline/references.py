@@ -8,7 +8,7 @@ return and failure fraction under random relative errors of its gains (:mod:`zpo
 
 A configured experiment with a ``references`` section (dvc.yaml's ``references_model``, over params.yaml's
 ``referenced``; ``references.json`` in ``out_dir``): a full-state discrete LQR on MuJoCo's linearisation
-(:func:`zpolicy.references.full_state_lqr`), the demonstrator, the imitation and the deployed learned run,
+(:func:`zpolicy.state_feedback.full_state_lqr`), the demonstrator, the imitation and the deployed learned run,
 each with its return from ``train.start`` and its median return and failure fraction under random relative
 errors of its gains or z-policy parameters.
 """

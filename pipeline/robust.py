@@ -202,6 +202,8 @@ TARGETS = {"reward_final_mean": (-51.7, "min"), "runs_all_66": (20, "min"), "roa
 
 def goal_sentence(s: dict) -> str:
     """Which of the goals (:data:`TARGETS`) the arm meets, and how far it is from the others."""
+    met: list[str]
+    missed: list[str]
     met, missed = [], []
     for key, (bound, kind) in TARGETS.items():
         value = s[key]

@@ -22,6 +22,7 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import Any
 
 from pipeline.io import atomic_write
 from pipeline.sweeps import discover, study, tables
@@ -104,12 +105,12 @@ def beside(out: Path, summary: dict, jobs: list, reference_runs: Path, variants=
     close(fig)
     final = curves["best setting"][:, -1]
     tests = {label: stats.mann_whitney(final, c[:, -1]) for label, c in curves.items() if label != "best setting"}
-    out = {label: {k: t[k] for k in ("u", "p_value", "effect_size", "rank_biserial", "n_a", "n_b")}
-           for label, t in tests.items()}
+    result: dict[str, Any] = {label: {k: t[k] for k in ("u", "p_value", "effect_size", "rank_biserial", "n_a", "n_b")}
+                              for label, t in tests.items()}
     # the setting was picked on runs 0..selection_runs-1: the later runs are fresh seeds
-    out["fresh_runs"] = stats.summary(final[selection_runs:]) if final.size > selection_runs else None
-    out["selection_runs"] = selection_runs
-    return out
+    result["fresh_runs"] = stats.summary(final[selection_runs:]) if final.size > selection_runs else None
+    result["selection_runs"] = selection_runs
+    return result
 
 
 def main(argv=None) -> int:

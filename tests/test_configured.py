@@ -188,3 +188,23 @@ def test_a_stale_referenced_entry_is_one_line(tmp_path):
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2 and len(lines) == 1, res.stderr
     assert "referenced.inverted_pendulum is None" in lines[0] and "references_model" in lines[0]
+
+
+@pytest.mark.parametrize("override, words", [
+    ("~modules.cartpole", ["modules.cartpole is missing", "- /registry@_global_.modules.cartpole: cartpole"]),
+    ("modules.cartpole.plant=no_such_plant", ["modules.cartpole must be the registry entry", "no_such_plant"]),
+    ("+modules.inverted_pendulum={kind: module, plant: cartpole}",
+     ["modules.inverted_pendulum", "not an experiment with a module"]),
+    ("trained={}", ["trained is {}", "cartpole-reg", "python -m pipeline.compose"]),
+    ("evaluated={}", ["evaluated is {}", "robot-enac", "evaluate section"]),
+])
+@pytest.mark.slow
+def test_the_experiments_with_a_module_name_themselves_and_their_learners(override, words, tmp_path):
+    """dvc.yaml's demonstrate, imitate (modules), train (trained) and evaluate (evaluated) run over these mappings."""
+    exp = "robot" if override.startswith("evaluated") else "cartpole"
+    res = run(["-m", "pipeline.demonstrate", f"exp={exp}", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    for word in words:
+        assert word in lines[0], res.stderr
+    assert not (tmp_path / "out").exists()

@@ -44,7 +44,7 @@ CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
 # (configured: every stage checks its keys against the experiments it is handed; dvc.yaml's foreach reads it)
 PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured", "generalised",
-            "referenced"}
+            "referenced", "modules", "trained", "evaluated"}
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
 # dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
 NOT_INPUTS = {"params.yaml", "dvc.lock"}

@@ -48,10 +48,43 @@ def test_a_caption_writes_white_text_into_the_top_left_corner_only():
 
 
 def test_every_experiment_names_its_clips_as_media_outputs():
-    assert experiments.experiment_class("cartpole").media_outputs() == ("media/cartpole_reg.gif",
-                                                                       "media/cartpole_unreg.gif")
-    assert experiments.experiment_class("robot").media_outputs() == ("media/robot.gif",)
-    assert experiments.experiment_class("inverted_pendulum").media_outputs() == ("media/inverted_pendulum.gif",)
+    assert experiments.experiment_class("cartpole").media_outputs() == (
+        "media/cartpole_reg.gif", "media/cartpole_reg.mp4", "media/cartpole_unreg.gif", "media/cartpole_unreg.mp4")
+    assert experiments.experiment_class("robot").media_outputs() == ("media/robot.gif", "media/robot.mp4")
+    assert experiments.experiment_class("inverted_pendulum").media_outputs() == ("media/inverted_pendulum.gif",
+                                                                                "media/inverted_pendulum.mp4")
+
+
+def _decode_mp4(data: bytes, tmp_path) -> np.ndarray:
+    """Every frame of an MP4, decoded by the same ffmpeg binary (imageio-ffmpeg)."""
+    import imageio_ffmpeg
+
+    path = tmp_path / "clip.mp4"
+    path.write_bytes(data)
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    w, h = meta["size"]
+    return np.stack([np.frombuffer(f, np.uint8).reshape(h, w, 3) for f in reader])
+
+
+def test_an_mp4_holds_every_frame_close_to_its_pixels_and_the_same_frames_give_the_same_bytes(tmp_path):
+    from zpolicy.render import mp4_bytes
+
+    frames = np.full((12, 120, 160, 3), 40, np.uint8)
+    for i in range(12):
+        frames[i, 40:80, 10 * i:10 * i + 30] = (250, 200, 20)  # a yellow box moving right
+    data = mp4_bytes(frames, 10)
+    assert data == mp4_bytes(frames, 10) and data[4:8] == b"ftyp"
+    decoded = _decode_mp4(data, tmp_path)
+    assert decoded.shape == frames.shape
+    assert np.abs(decoded.astype(int) - frames).mean() < 3  # lossy, but the box is where it was
+    assert decoded[-1, 60, 125, 0] > 200 and decoded[0, 60, 125, 0] < 80
+    with pytest.raises(ValueError, match="even height and width"):
+        mp4_bytes(frames[:, :119], 10)
+    with pytest.raises(ValueError, match="fps must be a finite number > 0"):
+        mp4_bytes(frames, 0)
+    with pytest.raises(ValueError, match="crf must be an int"):
+        mp4_bytes(frames, 10, crf=60)
 
 
 def test_a_clip_panel_must_name_a_learner_of_the_section():
@@ -89,7 +122,9 @@ def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
                           f"out_dir={out}", "inverted_pendulum.media.seconds=0.4", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr
-    assert sorted(p.name for p in (out / "media").iterdir()) == ["inverted_pendulum.gif"]
+    assert sorted(p.name for p in (out / "media").iterdir()) == ["inverted_pendulum.gif", "inverted_pendulum.mp4"]
+    video = _decode_mp4((out / "media" / "inverted_pendulum.mp4").read_bytes(), tmp_path)
+    assert video.shape == (11, media.PANEL[1], 2 * media.PANEL[0], 3)  # the start and 0.4 s at 25 Hz: every frame
     data = (out / "media" / "inverted_pendulum.gif").read_bytes()
     assert len(data) < 1_000_000
     gif = Image.open(io.BytesIO(data))

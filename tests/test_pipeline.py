@@ -443,7 +443,7 @@ def test_dvc_command_writes_exactly_its_outs_byte_for_byte(tmp_path):
 # ------------------------------------------------------------------ 4. hand runs write only into their run dir
 
 _SOURCE_DIRS = ("pipeline/", "zpolicy/", "tests/", "conf/", "ci/")
-_NOT_WATCHED = (".venv/", ".venv-tools/", ".pytest_cache/", ".git/")
+_NOT_WATCHED = (".venv/", ".venv-tools/", ".pytest_cache/", ".mypy_cache/", ".ruff_cache/", ".git/")
 
 
 def repo_state() -> dict:

@@ -1,4 +1,4 @@
-"""Reference controllers (zpolicy.references) and per-row gains of state_feedback_episodes.
+"""Reference controllers (zpolicy.references, zpolicy.state_feedback) and per-row gains of state_feedback_episodes.
 
 Oracles: separate episodes of each gain (per-row batches), the LQR gain of the
 Riccati solution (the search must not do worse when it starts from it), the
@@ -178,7 +178,7 @@ def test_bad_arguments_are_refused_by_name(plant, lqr_gain, call, message):
 # episodes, and on a configured Gymnasium plant its LQR must stabilise MuJoCo's linearisation.
 
 def test_linear_feedback_episodes_are_the_cartpoles_own(plant, lqr_gain):
-    from zpolicy.references import linear_feedback_episodes
+    from zpolicy.state_feedback import linear_feedback_episodes
 
     starts = np.array([START4, [0.0, 0.1, 0.0, 0.0], [0.0, 0.9, 0.0, 0.0]])  # the last one fails
     want = state_feedback_episodes(plant, lqr_gain, starts, 300)
@@ -189,7 +189,7 @@ def test_linear_feedback_episodes_are_the_cartpoles_own(plant, lqr_gain):
 
 
 def test_state_gain_perturbation_is_the_cartpoles_gain_perturbation(plant, lqr_gain):
-    from zpolicy.references import state_gain_perturbation
+    from zpolicy.state_feedback import state_gain_perturbation
 
     want = gain_perturbation(plant, lqr_gain, START4, 200, 0.3, 40, seed=3)
     got = state_gain_perturbation(plant, np.ravel(lqr_gain), np.zeros(4), START4, 200, 0.3, 40, seed=3)
@@ -209,7 +209,7 @@ def gym_pendulum():
 
 def test_full_state_lqr_stabilises_the_linearisation_and_balances_the_plant(gym_pendulum):
     from zpolicy.analysis import linearise_plant
-    from zpolicy.references import full_state_lqr, linear_feedback_episodes
+    from zpolicy.state_feedback import full_state_lqr, linear_feedback_episodes
 
     plant = gym_pendulum.plant
     ss = linearise_plant(plant)
@@ -227,14 +227,14 @@ def test_full_state_lqr_stabilises_the_linearisation_and_balances_the_plant(gym_
                                            ([1.0, 1.0, 0.0, 0.0], 0.0, "r must be finite and > 0")])
 def test_full_state_lqr_refuses_bad_weights_by_name(gym_pendulum, q, r, message):
     from zpolicy.analysis import linearise_plant
-    from zpolicy.references import full_state_lqr
+    from zpolicy.state_feedback import full_state_lqr
 
     with pytest.raises(ValueError, match=message):
         full_state_lqr(linearise_plant(gym_pendulum.plant), q, r)
 
 
 def test_linear_feedback_refuses_wrong_shapes(gym_pendulum):
-    from zpolicy.references import linear_feedback_episodes
+    from zpolicy.state_feedback import linear_feedback_episodes
 
     plant = gym_pendulum.plant
     with pytest.raises(ValueError, match="starts must be finite rows of 4"):

@@ -13,7 +13,7 @@ Pure functions, no file or config access:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -140,14 +140,15 @@ def destabilising_change(plant_ss: control.StateSpace, controller: SumController
     of the true distance), and the first bracket where it passes 1 is bisected to ``tol``.
     A crossing and recrossing of 1 between two scan points (3 % apart) is not seen.
     """
-    if isinstance(tol, bool) or not (np.isscalar(tol) and np.isfinite(tol) and tol > 0):
+    # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
+    if isinstance(tol, bool) or not (np.isscalar(cast(float, tol)) and np.isfinite(tol) and tol > 0):
         raise ValueError(f"tol must be finite and > 0, got {tol!r}")
     theta = _check_theta(controller, theta)
     rho, grad = spectral_radius_gradient(plant_ss, controller, theta)
     crossed = rho >= 1.0
     size = float(np.linalg.norm(theta))
     slope = float(np.linalg.norm(grad))
-    result = {"spectral_radius": rho, "crossed": bool(crossed)}
+    result: dict[str, Any] = {"spectral_radius": rho, "crossed": bool(crossed)}
     if not (np.isfinite(slope) and slope > 0):
         result.update(norm=float("nan"), relative=float("nan"), direction=np.zeros(theta.size))
         return result

@@ -8,7 +8,7 @@ e_t = -y_t and its output u_t, direct feedthrough included, is held for the peri
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import mujoco
 import numpy as np
@@ -82,7 +82,8 @@ def linearise_plant(plant: CartPole | ModelPlant, eps: float = 1e-6) -> control.
     if list(model.jnt_type) != [slide, hinge] or list(model.jnt_qposadr) != [0, 1]:
         raise ValueError(f"plant must have a slide joint (qpos 0) then a hinge (qpos 1), got types "
                          f"{list(model.jnt_type)} at qpos {list(model.jnt_qposadr)}")
-    if isinstance(eps, bool) or not (np.isscalar(eps) and np.isfinite(eps) and eps > 0):
+    # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
+    if isinstance(eps, bool) or not (np.isscalar(cast(float, eps)) and np.isfinite(eps) and eps > 0):
         raise ValueError(f"eps must be finite and > 0, got {eps!r}")
     if model.actuator_ctrllimited[0]:
         low, high = model.actuator_ctrlrange[0]
@@ -148,7 +149,8 @@ def linearise_model_plant(plant: ModelPlant, eps: float = 1e-6, method: str = "a
             rows.append(row)
         else:
             field, column = plant.inputs.columns[len(rows)]
-            rows.append(output_jacobian(model, lambda d, f=field, c=column: [np.ravel(getattr(d, f))[c]],
+            # mypy cannot infer a lambda whose defaults bind the loop's values; the call is well typed
+            rows.append(output_jacobian(model, lambda d, f=field, c=column: [np.ravel(getattr(d, f))[c]],  # type: ignore[misc]
                                         qpos, qvel, eps)[0])
     names = [model.joint(model.dof_jntid[i]).name or f"dof{i}" for i in range(nv)]
     return control.ss(A, B, np.vstack(rows), np.zeros((len(rows), 1)), plant.control_period,
@@ -157,7 +159,8 @@ def linearise_model_plant(plant: ModelPlant, eps: float = 1e-6, method: str = "a
 
 
 def _check_dt(dt) -> float:
-    if isinstance(dt, bool) or not (np.isscalar(dt) and np.isfinite(dt) and dt > 0):
+    # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
+    if isinstance(dt, bool) or not (np.isscalar(cast(float, dt)) and np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a sampling time > 0 (a discrete-time system), got {dt!r}")
     return float(dt)
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -114,7 +114,8 @@ def margins_of_loop(L: control.StateSpace | control.TransferFunction) -> dict:
     from scipy import optimize
 
     dt = L.dt
-    if isinstance(dt, bool) or not (np.isscalar(dt) and dt > 0):
+    # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
+    if isinstance(dt, bool) or not (np.isscalar(cast(float, dt)) and dt > 0):
         raise ValueError(f"L must be a discrete-time system with dt > 0, got dt={dt!r}")
     if not L.issiso():
         raise ValueError(f"L must be SISO, got {L.ninputs} inputs and {L.noutputs} outputs")
@@ -129,6 +130,8 @@ def margins_of_loop(L: control.StateSpace | control.TransferFunction) -> dict:
     w = _frequency_grid(dt)
     resp = at(w)
     # phase crossovers: Im L = 0 with Re L < 0, rejecting sign flips through a pole (|L| -> inf)
+    gms: Any  # lists while the end points are added, then arrays
+    w180: Any
     w180 = _roots(lambda x: at(x)[0].imag, w, resp.imag)
     l180 = at(w180) if w180.size else np.zeros(0, complex)
     keep = (l180.real < 0) & (np.abs(l180.imag) <= 1e-6 * np.abs(l180))

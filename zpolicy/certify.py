@@ -91,6 +91,7 @@ def certify_step(plant_ss: control.StateSpace, controller: SumController, theta:
             continue
         share = float("nan")
         if sampled:
+            assert z is not None  # checked above when sampled
             share = float(unstable_share(plant_ss, controller, cand[None], cfg.certify_perturbation, z)[0])
             if not share <= allowed:
                 continue

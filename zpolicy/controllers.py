@@ -7,6 +7,7 @@ thetas, in the order of the controller's inputs.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -229,7 +230,7 @@ class ControllerRun:
         """
         mode = self.controller.mode
         outs = []
-        u = 0.0
+        u: np.ndarray | float = 0.0
         for i, f in enumerate(self.filters):
             mu = f.output(e[:, i])
             if mode == "state" and noise is not None:
@@ -241,7 +242,7 @@ class ControllerRun:
             u = u + fed
         if mode == "output" and noise is not None:
             u = u + noise[:, 0]
-        return u, np.stack(outs, axis=-1)
+        return cast(np.ndarray, u), np.stack(outs, axis=-1)  # every controller has a filter: u is an array
 
 
 class FusedRun(ControllerRun):

@@ -16,6 +16,7 @@ from .controllers import SumController
 
 if TYPE_CHECKING:
     import control
+    from numpy.typing import ArrayLike
 
     from .plants.ball_interception import BallInterception
 
@@ -56,7 +57,7 @@ def pd_controllers(dt: float, gains: Sequence[Sequence[float]]) -> tuple[SumCont
     return SumController((2,) * len(gains), 0.0), theta
 
 
-def lqr_pd_gains(plant_ss: control.StateSpace, q: Sequence[float], r: float) -> list[tuple[float, float]]:
+def lqr_pd_gains(plant_ss: control.StateSpace, q: ArrayLike, r: float) -> list[tuple[float, float]]:
     """A discrete LQR on a linearised plant, split into the per-input PD parts :func:`pd_controllers` runs.
 
     The full-state law u = -K s on the tangent state s = (dq, qvel) is the sum over the inputs of
@@ -123,8 +124,8 @@ def pd_sample_controllers(dt: float, kx: float, kx_dot: float, kangle: float,
     return pd_controllers(dt, [(kx, kx_dot), (kangle, kangle_dot)])
 
 
-def lqg_controllers(plant_ss: control.StateSpace, q: Sequence[float], r: float, w: Sequence[float],
-                    v: Sequence[float]) -> tuple[SumController, np.ndarray]:
+def lqg_controllers(plant_ss: control.StateSpace, q: ArrayLike, r: float, w: ArrayLike,
+                    v: ArrayLike) -> tuple[SumController, np.ndarray]:
     """An LQG controller on a linearised plant, split into one z-policy per measured output.
 
     A discrete LQR (state weights ``q``, control weight ``r``) on a current-estimate Kalman filter

@@ -14,6 +14,11 @@ Numerics: rank decisions and least-squares cutoffs are relative to the uncentred
 round-off, and every intermediate is checked: an estimate that overflows float64 raises
 ``FloatingPointError`` (non-finite *inputs* raise ``ValueError``) and no LAPACK routine is
 ever handed a non-finite array.
+
+One module of about 450 lines on purpose: its job is the gradient estimate of one batch of
+trials (eNAC, eq. 60-65, and REINFORCE with its baseline), and both share the input checks, the
+overflow guard and the rank rules above; the step rules that use the estimates are
+:mod:`zpolicy.step_rules`.
 """
 
 from __future__ import annotations
@@ -85,7 +90,7 @@ class ReinforceResult:
     baseline: np.ndarray
 
 
-def _check_inputs(dlogpi, rewards):
+def _check_inputs(dlogpi: ArrayLike, rewards: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     dlogpi = np.asarray(dlogpi, dtype=float)
     rewards = np.asarray(rewards, dtype=float)
     if dlogpi.ndim != 3:

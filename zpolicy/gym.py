@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -120,11 +121,12 @@ def score(env_id: str, controller: SumController, theta: ArrayLike, inputs: Sequ
         raise ValueError(f"episodes must be an int >= 1, got {episodes!r}")
     env = gymnasium.make(env_id)
     try:
-        space = env.action_space
+        space = cast("gymnasium.spaces.Box", env.action_space)  # a 1-D Box: checked below (shape, low, high)
         if space.shape != (1,):
             raise ValueError(f"{env_id} has actions of shape {space.shape}; a z-policy controller drives one")
         low, high = float(space.low[0]), float(space.high[0])
-        read = observation_inputs(inputs, int(np.prod(env.observation_space.shape)))
+        read = observation_inputs(inputs, int(np.prod(cast("tuple[int, ...]", env.observation_space.shape))))
+        assert env.spec is not None  # gymnasium.make sets it
         max_steps = env.spec.max_episode_steps
         returns, lengths = np.zeros(episodes), np.zeros(episodes, dtype=int)
         for i in range(episodes):
@@ -142,4 +144,4 @@ def score(env_id: str, controller: SumController, theta: ArrayLike, inputs: Sequ
                 progress(i)
     finally:
         env.close()
-    return GymScore(env_id, returns, lengths, int(max_steps))
+    return GymScore(env_id, returns, lengths, int(cast(int, max_steps)))  # a registered time limit

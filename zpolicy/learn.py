@@ -14,7 +14,7 @@ so adding seeds or splitting them over processes never changes a seed's numbers.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -70,10 +70,10 @@ def seed_streams(root_seed: int, seed_index: int) -> dict[str, np.random.Generat
     }
 
 
-def _estimate(cfg: LearnerConfig, dlogpi, rewards) -> Estimate:
+def _estimate(cfg: LearnerConfig, dlogpi: np.ndarray, rewards: np.ndarray) -> Estimate:
     if cfg.estimator == "reinforce":
-        res = reinforce(dlogpi, rewards)
-        return Estimate(res.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce")
+        res_reinforce = reinforce(dlogpi, rewards)
+        return Estimate(res_reinforce.gradient, 0.0, float("nan"), -1, float("nan"), "reinforce")
     res = enac(dlogpi, rewards, baseline=cfg.baseline, alpha=cfg.alpha, regulariser=cfg.regulariser)
     return Estimate(res.gradient, res.lam, res.cond, res.rank, res.fisher_quadratic, res.method)
 
@@ -228,13 +228,13 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
     sigma = controller.sigma
     for k in rounds:
         noise = np.zeros((S * per_seed, H, controller.n_noise))
-        sensor = None
-        sensor_parts = []
+        sensor: np.ndarray | None = None
+        sensor_parts: list[np.ndarray | None] = []
         for i, st in enumerate(streams):
             noise[i * per_seed : i * per_seed + T] = sigma * st["explore"].standard_normal((T, H, controller.n_noise))
             sensor_parts.append(plant.sample_sensor_noise(st["sensor"], per_seed, H))
         if sensor_parts[0] is not None:
-            sensor = np.concatenate(sensor_parts, axis=0)
+            sensor = np.concatenate(cast("list[np.ndarray]", sensor_parts), axis=0)  # a plant's noise: all or none
         if trial_starts is not None:
             for i, st in enumerate(streams):
                 starts[i * per_seed : i * per_seed + T] = _drawn(trial_starts, st["starts"], T, start)
@@ -243,7 +243,7 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             for i, st in enumerate(streams):
                 factors[i * per_seed : i * per_seed + T] += cfg.perturb * st["perturb"].uniform(
                     -1.0, 1.0, (T, len(perturbable)))
-            batch.perturb(factors)
+            cast(Any, batch).perturb(factors)  # a perturbable plant's batch (checked against plant.perturbable)
         theta_rows = np.repeat(thetas, per_seed, axis=0)
         ep = rollout(batch, controller, theta_rows, starts, H, noise, sensor)
         returns = ep.returns
@@ -257,6 +257,8 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             with np.errstate(over="ignore", invalid="ignore"):  # non-finite sums are excluded below
                 psi = controller.score_sums(thetas, trials_of(ep.e), trials_of(ep.noise), trials_of(ep.applied),
                                             trials_of(ep.alive))
+        grads: list[Any]  # per seed: its gradient, or None for a skipped update
+        quads: list[float]
         grads, quads = [], []
         for i in range(S):
             trials = slice(i * per_seed, i * per_seed + T)

@@ -18,6 +18,7 @@ physics steps. Two methods give the Jacobians of that control-period step:
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import cast
 
 import mujoco
 import numpy as np
@@ -44,7 +45,8 @@ def _check(model: mujoco.MjModel, actuator: int, substeps: int, eps: float) -> N
         raise ValueError(f"actuator must be an index in [0, {model.nu}), got {actuator!r}")
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ValueError(f"substeps must be an int >= 1, got {substeps!r}")
-    if isinstance(eps, bool) or not (np.isscalar(eps) and np.isfinite(eps) and eps > 0):
+    # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
+    if isinstance(eps, bool) or not (np.isscalar(cast(float, eps)) and np.isfinite(eps) and eps > 0):
         raise ValueError(f"eps must be finite and > 0, got {eps!r}")
     if model.actuator_ctrllimited[actuator]:
         low, high = model.actuator_ctrlrange[actuator]

@@ -8,7 +8,7 @@ inverse :func:`ba_to_theta`); everything else works on ``b, a``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -180,7 +180,7 @@ class ZPolicy:
 
     def with_theta(self, theta: ArrayLike) -> ZPolicy:
         """A new policy of the same degree with parameters ``theta``."""
-        return ZPolicy(theta, self.degree)
+        return ZPolicy(cast(np.ndarray, theta), self.degree)  # ZPolicy converts and checks theta
 
     def filter(self, e: ArrayLike, axis: int = -1) -> np.ndarray:
         """Output for input ``e`` along ``axis`` from zero initial state, ``lfilter(b, a, e)``."""

@@ -11,6 +11,9 @@ theta, which stays the source of truth.
 Floats round-trip to the bit: they are written with ``repr`` (the shortest text
 that reads back as the same double), never through float32 or fewer digits.
 Only :func:`write` and :func:`read` take a path, and the caller chooses it.
+
+One module of about 460 lines on purpose: its job is one file format, written and read back by
+the same rules (the writer and the reader's checks must change together, and do here).
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -219,9 +222,10 @@ def policy_record(controller: SumController, theta: ArrayLike, *, experiment: st
     """
     if not isinstance(controller, SumController):
         raise TypeError(f"controller must be a SumController, got {type(controller).__name__}")
+    # theta and inputs: PolicyRecord converts and checks them (to an array, a tuple)
     return PolicyRecord(experiment=experiment, plant_hash=plant_hash, dt=dt, mode=controller.mode,
-                        sigma=controller.sigma, degrees=controller.degrees, theta=theta,
-                        provenance={} if provenance is None else provenance, inputs=inputs)
+                        sigma=controller.sigma, degrees=controller.degrees, theta=cast(np.ndarray, theta),
+                        provenance={} if provenance is None else provenance, inputs=cast(tuple, inputs))
 
 
 # --------------------------------------------------------------------------- writing

@@ -3,7 +3,8 @@
 :func:`render_episode` runs the episode with :func:`zpolicy.rollout.evaluate` (``record_state=True``)
 and draws every recorded state with ``mujoco.Renderer`` through the model's camera (the plants'
 MJCF name theirs ``track``: it follows the cart, or the robot). :func:`write_gif` writes the frames
-with Pillow; the same frames always give the same bytes. Only the caller chooses paths.
+with Pillow; the same frames always give the same bytes. :func:`mp4_bytes` encodes them as H.264 MP4
+with the ffmpeg binary of the optional extra ``video`` (``imageio-ffmpeg``). Only the caller chooses paths.
 
 Rendering needs an OpenGL context. On a machine without a display, :func:`use_headless_gl`
 (called before the first renderer) selects MuJoCo's EGL backend.
@@ -26,7 +27,7 @@ from .controllers import SumController
 from .plants.base import MujocoPlant
 from .rollout import Episodes, evaluate
 
-__all__ = ["use_headless_gl", "render_episode", "caption", "gif_bytes", "write_gif", "GIF_MAX_FPS"]
+__all__ = ["use_headless_gl", "render_episode", "caption", "gif_bytes", "mp4_bytes", "write_gif", "GIF_MAX_FPS"]
 
 # GIF delays are whole hundredths of a second, and viewers slow any delay below 2/100 s down to 1/10 s.
 GIF_MAX_FPS = 50.0
@@ -246,10 +247,53 @@ def gif_bytes(frames: ArrayLike, fps: float) -> bytes:
     return buffer.getvalue()
 
 
+def mp4_bytes(frames: ArrayLike, fps: float, crf: int = 23) -> bytes:
+    """The H.264 MP4 of ``frames`` (T, H, W, 3) uint8 at ``fps`` frames per second (extra ``video``).
+
+    Encoded by the ffmpeg binary that ``imageio-ffmpeg`` ships (libx264, yuv420p, ``crf``, one
+    encoder thread, bit-exact flags, no metadata), so the same frames and the same ffmpeg give the same
+    bytes. H and W must be even (4:2:0 chroma).
+
+    Raises
+    ------
+    ValueError
+        If ``frames`` is not (T, H, W, 3) uint8 with even H and W, or ``fps`` or ``crf`` is out of range.
+    ImportError
+        If ``imageio-ffmpeg`` (extra ``video``) is not installed.
+    """
+    import tempfile
+
+    import imageio_ffmpeg
+
+    frames = _check_frames(frames)
+    height, width = frames.shape[1:3]
+    if height % 2 or width % 2:
+        raise ValueError(f"frames must have an even height and width for H.264's 4:2:0 chroma, got {height} x {width}")
+    if isinstance(fps, bool) or not isinstance(fps, (int, float, np.integer, np.floating)) \
+            or not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
+    if isinstance(crf, bool) or not isinstance(crf, (int, np.integer)) or not 0 <= crf <= 51:
+        raise ValueError(f"crf must be an int in [0, 51] (x264's quality scale, lower is better), got {crf!r}")
+    with tempfile.TemporaryDirectory() as tmp:  # an MP4's index is written at the end: ffmpeg needs a file
+        path = os.path.join(tmp, "clip.mp4")
+        writer = imageio_ffmpeg.write_frames(
+            path, (width, height), fps=float(fps), codec="libx264", pix_fmt_out="yuv420p", macro_block_size=2,
+            quality=None, ffmpeg_log_level="error",
+            output_params=["-crf", str(int(crf)), "-preset", "medium", "-threads", "1", "-x264-params",
+                           "threads=1:lookahead-threads=1", "-map_metadata", "-1", "-fflags", "+bitexact",
+                           "-flags:v", "+bitexact"])
+        writer.send(None)  # start ffmpeg
+        for frame in frames:
+            writer.send(np.ascontiguousarray(frame))
+        writer.close()
+        with open(path, "rb") as f:
+            return f.read()
+
+
 def write_gif(path: str | os.PathLike[str], frames: ArrayLike, fps: float) -> Path:
     """Write :func:`gif_bytes` of ``frames`` to ``path`` (suffix ``.gif``) atomically; returns the path.
 
-    Only GIF: an MP4 would need an encoder this project does not depend on. The bytes go to a
+    For an MP4 beside it, :func:`mp4_bytes` (extra ``video``). The bytes go to a
     temporary file beside ``path`` that then replaces it, so a reader never sees a partial clip.
     The directory must exist.
 
@@ -260,6 +304,5 @@ def write_gif(path: str | os.PathLike[str], frames: ArrayLike, fps: float) -> Pa
     """
     path = Path(path)
     if path.suffix.lower() != ".gif":
-        raise ValueError(f"path must end in .gif (the only video format written; MP4 would need an encoder "
-                         f"such as ffmpeg, which is not a dependency), got {str(path)!r}")
+        raise ValueError(f"path must end in .gif (for an MP4, write mp4_bytes' bytes), got {str(path)!r}")
     return atomic_write(path, gif_bytes(frames, fps))

@@ -122,6 +122,7 @@ def rollout(batch: PlantBatch, controller: SumController, theta: ArrayLike, star
     final_state = np.zeros_like(batch.state())
     states = np.zeros((n, horizon + 1, final_state.shape[1])) if record_state else None
     if record_state:
+        assert states is not None  # made above when record_state
         states[:, 0] = batch.state()
     all_active = True  # no episode has ended
     any_diverged = False
@@ -153,6 +154,7 @@ def rollout(batch: PlantBatch, controller: SumController, theta: ArrayLike, star
             batch.apply(u)
             out = batch.outcome()
             if record_state:
+                assert states is not None  # made above when record_state
                 states[:, t + 1] = batch.state()
             if all_active and not any_diverged:
                 rewards[t] = out.reward

@@ -1,4 +1,5 @@
-"""conf/'s OmegaConf resolvers (``${zpolicy_model_file:}``, ``${zpolicy_configuring:<step>}``) for DVC's Hydra mode.
+"""conf/'s OmegaConf resolvers (``${zpolicy_model_file:}``, ``${zpolicy_configuring:<step>}``, ``${zpolicy_learners:}``)
+for DVC's Hydra mode.
 
 ``dvc exp run -S key=value`` composes ``conf/`` into ``params.yaml`` inside DVC's own process, which never
 imports the pipeline: without this module the composition ended in ``UnsupportedInterpolationType``.

@@ -2,6 +2,7 @@
 # Two learners, trained by DVC as train@cartpole-reg and train@cartpole-unreg: the same
 # eNAC (conf/learner/cartpole.yaml) with and without the regularisation term (eq. 65).
 defaults:
+  - /registry@_global_.modules.cartpole: cartpole   # dvc.yaml's stages of the experiments with a module run for it
   - /plant@plant: cartpole
   - /policy@policy: cartpole
   - /learner@learners.reg: cartpole

@@ -1,6 +1,7 @@
 # Ball interception by an omnidirectional robot (paper V-B, Fig. 4-5): one degree-4
 # z-policy maps the noisy estimated ball distance to the desired speed towards the ball.
 defaults:
+  - /registry@_global_.modules.robot: robot   # dvc.yaml's stages of the experiments with a module run for it
   - /plant@plant: ball_interception
   - /policy@policy: robot
   - /learner@learners.enac: robot

@@ -17,7 +17,7 @@ from functools import cache
 from pathlib import Path
 
 CONFIG = Path(__file__).resolve().parents[2] / "conf" / "config.yaml"
-_NOT_EXPERIMENTS = {"base", "configured"}  # modules of this package that are no experiment
+_NOT_EXPERIMENTS = {"base", "configured", "configured_schema"}  # modules of this package that are no experiment
 _ENTRY = re.compile(r"^\s*-\s*experiment@([A-Za-z_][A-Za-z0-9_]*)\s*:\s*([A-Za-z0-9_]+)\s*(#.*)?$")
 
 

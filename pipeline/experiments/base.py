@@ -34,7 +34,7 @@ class Experiment:
     """
 
     name: str = ""
-    schema: type = None
+    schema: type | None = None
     figures: tuple = ()
     input_names: tuple = ()  # what each z-policy reads, for policy files
     linearised: bool = False  # the plant has a linearisation (zpolicy.analysis.linearise_plant): certify works
@@ -49,8 +49,8 @@ class Experiment:
 
     @classmethod
     def media_outputs(cls) -> tuple:
-        """The files stage ``media`` writes (under ``out_dir``): ``media/<clip>.gif`` per clip."""
-        return tuple(f"media/{stem}.gif" for stem in cls.clips)
+        """The files stage ``media`` writes (under ``out_dir``): ``media/<clip>.gif`` and ``.mp4`` per clip."""
+        return tuple(f"media/{stem}.{ext}" for stem in cls.clips for ext in ("gif", "mp4"))
 
     def __init__(self, cfg, seed: int):
         self.cfg = cfg

@@ -8,7 +8,7 @@ render (Figure 3 and ``metrics/cartpole.json``).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Dict, List
+from typing import Any, Dict, List
 
 import numpy as np
 import pandas as pd
@@ -213,6 +213,7 @@ class CartPoleExperiment(Experiment):
             return out
 
         lqr_return = float(run_state_feedback(self.plant, K_lqr, [start], ref.horizon)[0])
+        result: Dict[str, Any]
         result = {"horizon": ref.horizon, "starts": int(starts.shape[0]),
                   "lqr": gain_entry(K_lqr, lqr_return),
                   "static_gain": {**gain_entry(search.gains, search.return_), "evaluations": int(search.evaluations),
@@ -224,6 +225,7 @@ class CartPoleExperiment(Experiment):
         learned = {}
         for name, run_index in picks.items():
             theta = np.asarray(history["theta"][run_index, -1], float)
+            entry: Dict[str, Any]
             entry = {"run": run_index, "return": float(final[run_index]),
                      "generalisation_successes": int(per_run[run_index])}
             for rel in ref.perturbations:

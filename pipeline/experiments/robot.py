@@ -198,6 +198,7 @@ class RobotExperiment(Experiment):
         out.write_figure("figures/fig5.png", fig)
         figures.close(fig)
 
+        result: dict[str, Any]
         result = {**self.learner_metrics(learner, h, ev),
                   "demo_reward": demo_json["return"],
                   "demo_capture_time_s": demo_json["capture_time_s"],
@@ -226,6 +227,7 @@ class RobotExperiment(Experiment):
         updates, trials = learner.updates, learner.trials_per_update
         search = len(learner.line_search_scales) * learner.line_search_trials if learner.step_rule == "line_search" \
             else 0
+        result: dict[str, Any]
         result = {
             "trials_per_update": trials, "updates": updates,
             "seeds": int(trial_reward.shape[0]),

@@ -72,13 +72,13 @@ def references_section(references: dict) -> list:
     sizes = sorted({k[len("perturbed_"):-len("_failure_fraction")] for rows in references.values()
                     for r in rows.values() for k in r if k.endswith("_failure_fraction")})
     head = " | ".join(f"{p} errors: median return, failing" for p in sizes)
-    out = ["What each configured experiment's learned policy is measured against (stage `references_model`, for the "
-           "experiments with a `<experiment>.references` section): a full-state discrete LQR designed on MuJoCo's "
-           "linearisation (`zpolicy.references.full_state_lqr`; it reads every position and velocity, the z-policies "
-           "only their inputs), the demonstrator, the imitation and the deployed learned run. Each one's noise-free "
-           "return from `train.start` over `references.horizon` steps (the plant's reward), and the median return and "
-           "the share of failing episodes of `references.draws` copies whose every gain (z-policy parameter) is "
-           "multiplied by (1 + rel z), z ~ N(0, 1).", "",
+    out = ["What each configured experiment's learned policy is measured against (stage `references_model`, for "
+           "the experiments with a `<experiment>.references` section): a full-state discrete LQR designed on "
+           "MuJoCo's linearisation (`zpolicy.state_feedback.full_state_lqr`; it reads every position and "
+           "velocity, the z-policies only their inputs), the demonstrator, the imitation and the deployed "
+           "learned run. Each one's noise-free return from `train.start` over `references.horizon` steps (the "
+           "plant's reward), and the median return and the share of failing episodes of `references.draws` "
+           "copies whose every gain (z-policy parameter) is multiplied by (1 + rel z), z ~ N(0, 1).", "",
            f"| experiment | controller | return | {head} |", "|---|---|---|" + "---|" * len(sizes)]
     for name, rows in references.items():
         for what, r in rows.items():
@@ -103,8 +103,9 @@ def figures_section(root, configured: list) -> list:
 
 
 def clips_section(root, configured: list) -> list:
-    """Each configured experiment's clip ``media/<name>.gif`` (stage ``media_model``), which must exist."""
-    missing = [f"media/{n}.gif" for n in configured if not (root / "media" / f"{n}.gif").exists()]
+    """Each configured experiment's clip ``media/<name>.gif`` and ``.mp4`` (stage ``media_model``), which must exist."""
+    missing = [f"media/{n}.{ext}" for n in configured for ext in ("gif", "mp4")
+               if not (root / "media" / f"{n}.{ext}").exists()]
     if missing:
         raise FileNotFoundError(f"{root / missing[0]} is missing; run `dvc repro media_model`")
     if not configured:
@@ -112,4 +113,5 @@ def clips_section(root, configured: list) -> list:
     return [" ".join(f"![{n}: imitation, deployed run](media/{n}.gif)" for n in configured), "",
             "The configured experiments (" + ", ".join(f"`{n}`" for n in configured) + "), the same way: the "
             "imitation (left) beside the deployed learned run (right, the one scored in Gymnasium), from "
-            "`train.start`, seen by the camera of `<experiment>.media`.", ""]
+            "`train.start`, seen by the camera of `<experiment>.media`. As MP4: "
+            + ", ".join(f"[{n}.mp4](media/{n}.mp4)" for n in configured) + ".", ""]

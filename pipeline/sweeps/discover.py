@@ -148,6 +148,7 @@ def job_dirs(sweep_dir: Path) -> list[tuple[int | None, Path]]:
         if ".submitit" in record.parts:
             continue
         job_dir = record.parent.parent
+        num: int | None
         try:
             num = int(read_yaml(record)["hydra"]["job"]["num"])
         except (KeyError, TypeError, ValueError):
@@ -253,13 +254,14 @@ def _fingerprint(job: Job) -> list:
     history = job.history or {}
     if "eval_reward" in history:
         return [history["eval_reward"], history.get("theta", history["eval_reward"])]
+    assert job.summary is not None  # mark_duplicates skips the jobs without one
     return [np.array(job.summary.get(k) or [], dtype=float)
             for k in ("eval_reward_initial", "eval_reward_final", "eval_reward_min")]
 
 
 def mark_duplicates(jobs: list[Job]) -> None:
     """Set ``same_as`` to the first earlier job whose histories are bit-identical."""
-    seen = []
+    seen: list[tuple[int | None, list]] = []
     for job in jobs:
         if job.summary is None:
             continue

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import io
 from pathlib import Path
+from typing import Any, cast
 
 import numpy as np
 import pandas as pd
@@ -56,12 +57,12 @@ def generalisation(job: Job) -> dict | None:
     config = None if job.dir is None else job.dir / ".hydra" / "config.yaml"
     if config is None or not config.exists() or not job.history or "theta" not in job.history:
         return None
-    recorded = OmegaConf.to_container(OmegaConf.load(config))
+    recorded = cast(dict, OmegaConf.to_container(OmegaConf.load(config)))  # config.yaml is a mapping
     overrides = [o for o in job.overrides or [] if not o.startswith("hydra")]
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose(config_name="config", overrides=overrides)
     run, sections = load(cfg)
-    composed = OmegaConf.to_container(cfg)[run.exp]
+    composed = cast(dict, OmegaConf.to_container(cfg))[run.exp]
     changed = [k for k in ("plant", "policy", "generalise") if composed.get(k) != recorded.get(run.exp, {}).get(k)]
     if changed:
         job.note = "; ".join(filter(None, [job.note, f"generalisation not tested: {run.exp}.{changed[0]} differs "
@@ -81,6 +82,7 @@ def job_statistics(job: Job, seed: int = 0) -> dict | None:
     """The statistics of one ok job (None when it has no history to summarise)."""
     if job.status != "ok" or not job.history or "eval_reward" not in job.history:
         return None
+    assert job.summary is not None  # an "ok" job has one (discover._read)
     learner = job.summary["learner"]
     curves = np.asarray(job.history["eval_reward"], dtype=float)
     runs, trials_per_update = curves.shape[0], int(learner["trials_per_update"])
@@ -127,17 +129,17 @@ def family(label: str) -> str:
 
 def study_summary(name: str, jobs: list[Job], swept: list[str], seed: int = 0) -> dict:
     """``study.json``: every job's label, status and statistics, the best setting, and per arm its best."""
-    entries = []
+    entries: list[dict[str, Any]] = []
     for job in jobs:
         entries.append({"job": job.num, "label": setting_label(job, swept), "status": job.status,
                         "overrides": [o for o in job.expected or job.overrides or []
                                       if any(o.lstrip("+~").startswith(k.lstrip("+~") + "=") for k in swept)],
                         "note": job.note, "same_as": job.same_as, "stats": job_statistics(job, seed)})
     top = best(entries)
-    families = {}
+    families: dict[str, list[dict[str, Any]]] = {}
     for e in entries:
         families.setdefault(family(e["label"]), []).append(e)
-    per_family = {f: best(es)["label"] for f, es in families.items() if best(es) is not None} \
+    per_family = {f: cast(dict, best(es))["label"] for f, es in families.items() if best(es) is not None} \
         if any(len(es) > 1 for es in families.values()) else {}
     return {"study": name, "threshold": THRESHOLD, "jobs": entries, "ok": sum(e["status"] == "ok" for e in entries),
             "best": None if top is None else top["label"], "best_per_arm": per_family}
@@ -218,11 +220,13 @@ def figure(summary: dict, jobs: list[Job], horizon: int):
     plt = pyplot()
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1.4, 1]})
     colours = plt.get_cmap("tab10")
+    labels: list[str]
     labels, shown = [], 0
     for e, job in zip(summary["jobs"], jobs):  # study_summary keeps the order of the jobs
         s = e["stats"]
         if s is None:
             continue
+        assert job.history is not None  # a job with statistics has a history (job_statistics)
         curves = np.asarray(job.history["eval_reward"], dtype=float)
         trials = np.arange(curves.shape[1]) * s["trials_per_update"]
         colour = colours(shown % 10)

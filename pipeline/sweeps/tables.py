@@ -7,7 +7,9 @@ Columns are named by short keys: the experiment and the learner variant are stri
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
+from typing import cast
 
 import numpy as np
 import pandas as pd
@@ -151,9 +153,10 @@ def choose_axes(table: pd.DataFrame, swept: list[str], x: str | None = None,
         raise ValueError(f"--x/--hue {name!r} is not a swept key; swept: {', '.join(shorts) or 'nothing'}")
 
     counts = {s: table[s].nunique() for s in shorts}
-    x = find(x) if x is not None else max(reversed(shorts), key=counts.get, default=None)
+    # cast: every name in shorts is a key of counts, so counts.get returns an int
+    x = find(x) if x is not None else max(reversed(shorts), key=cast("Callable[[str], int]", counts.get), default=None)
     rest = [s for s in shorts if s != x]
-    hue = find(hue) if hue is not None else max(rest, key=counts.get, default=None)
+    hue = find(hue) if hue is not None else max(rest, key=cast("Callable[[str], int]", counts.get), default=None)
     return x, hue
 
 

@@ -19,6 +19,7 @@ import numpy as np
 if TYPE_CHECKING:  # mujoco is imported where it is used; the annotations only name it
     import mujoco
     import mujoco.batch
+    from numpy.typing import ArrayLike
 
 __all__ = ["Plant", "PlantBatch", "StepOutcome", "Outcome", "MujocoPlant", "MujocoBatch", "check_params",
            "unstable_mask"]
@@ -27,11 +28,17 @@ __all__ = ["Plant", "PlantBatch", "StepOutcome", "Outcome", "MujocoPlant", "Mujo
 class StepOutcome(Protocol):
     """What a batch reports after a control step (all arrays of shape (N,))."""
 
-    reward: np.ndarray  # reward of this step
-    done: np.ndarray  # bool: the episode ends with this step
-    fill: np.ndarray  # reward counted for every remaining step after ``done``
-    failed: np.ndarray  # bool: ended by a failure (subset of done)
-    diverged: np.ndarray  # bool: the simulation produced a non-finite or exploding state
+    # read-only members (properties), so that a NamedTuple such as :class:`Outcome` is one
+    @property
+    def reward(self) -> np.ndarray: ...  # reward of this step
+    @property
+    def done(self) -> np.ndarray: ...  # bool: the episode ends with this step
+    @property
+    def fill(self) -> np.ndarray: ...  # reward counted for every remaining step after ``done``
+    @property
+    def failed(self) -> np.ndarray: ...  # bool: ended by a failure (subset of done)
+    @property
+    def diverged(self) -> np.ndarray: ...  # bool: the simulation produced a non-finite or exploding state
 
 
 class Outcome(NamedTuple):
@@ -48,7 +55,7 @@ class PlantBatch(Protocol):
     n_sims: int
     n_inputs: int
 
-    def reset(self, starts: np.ndarray) -> None:
+    def reset(self, starts: ArrayLike) -> None:
         """Put simulation i in start state ``starts[i]`` (plant-specific layout)."""
 
     def controller_inputs(self, sensor_noise: np.ndarray | None) -> np.ndarray:
@@ -65,8 +72,11 @@ class PlantBatch(Protocol):
 
 
 class Plant(Protocol):
-    control_period: float
-    n_inputs: int
+    # read-only members: a MuJoCo plant derives both from its parameters (properties or class constants)
+    @property
+    def control_period(self) -> float: ...
+    @property
+    def n_inputs(self) -> int: ...
     # physical parameters whose batch's ``perturb(factors)`` scales them per simulation (robust trials,
     # LearnerConfig.perturb); a plant without it cannot be perturbed
     perturbable: tuple[str, ...]
@@ -183,8 +193,12 @@ class MujocoPlant:
 
     params_class: type
     batch_class: type
-    n_inputs: int
+    params: Any  # a params_class instance
     perturbable: tuple = ()  # see Plant
+    if TYPE_CHECKING:  # declarations for type checkers: a subclass sets n_inputs (a class constant or a property)
+        @property
+        def n_inputs(self) -> int: ...
+        def sample_sensor_noise(self, rng: np.random.Generator, n_trials: int, horizon: int) -> np.ndarray | None: ...
 
     def __init__(self, params: Any = None):
         if params is None:
@@ -257,6 +271,12 @@ class MujocoBatch:
     """
 
     n_inputs: int
+    params: Any  # plant.params
+    if TYPE_CHECKING:  # what every subclass implements (the PlantBatch protocol); declared for type checkers only
+        def reset(self, starts: ArrayLike) -> None: ...
+        def controller_inputs(self, sensor_noise: np.ndarray | None) -> np.ndarray: ...
+        def apply(self, u: np.ndarray) -> None: ...
+        def outcome(self) -> StepOutcome: ...
 
     def __init__(self, plant: MujocoPlant, n_sims: int, nthread: int = 1):
         from mujoco import batch as mjbatch

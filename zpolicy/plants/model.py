@@ -222,6 +222,8 @@ def _inside(values: np.ndarray, bounds: tuple[np.ndarray, np.ndarray]) -> np.nda
 class ModelBatch(MujocoBatch):
     """N simulations of a :class:`ModelPlant`'s model stepped in lockstep."""
 
+    plant: ModelPlant
+
     def __init__(self, plant: ModelPlant, n_sims: int, nthread: int = 1):
         super().__init__(plant, n_sims, nthread)
         self.n_inputs = plant.n_inputs

@@ -45,11 +45,16 @@ Reward (eq. 68 plus the final reward of V-B)
     the robot or has been pushed more than ``max_ball_travel`` from where it lay
     (an MSL ball shoved a metre away is the opponent's). A non-finite or exploding
     state, or a non-finite control, is a diverged failure (reward -1, fill -1).
+
+One module of about 490 lines on purpose: its job is one plant (its parameters, its MJCF, its batch
+and its outcome rule), and the outcome rule above is the paper's, stated once beside the code that
+applies it; splitting the batch from the plant would split one rule over two files.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -111,6 +116,7 @@ class BallInterceptionBatch(MujocoBatch):
     """
 
     n_inputs = 1
+    plant: BallInterception
 
     def __init__(self, plant: BallInterception, n_sims: int, nthread: int = 1):
         # qpos: robot x, y, yaw; [left arm slide, left roller, right arm slide, right roller;] ball x,
@@ -378,6 +384,8 @@ class BallInterception(MujocoPlant):
     params_class = BallInterceptionParams
     batch_class = BallInterceptionBatch
     build_model = staticmethod(build_model)
+    if TYPE_CHECKING:  # batch_class's batches
+        def batch(self, n_sims: int, nthread: int = 1) -> BallInterceptionBatch: ...
 
     def __init__(self, params: BallInterceptionParams | None = None):
         super().__init__(params)

@@ -110,8 +110,8 @@ def place_scenery(model: mujoco.MjModel, params: CartPoleParams) -> None:
     model.geom_size[model.geom("target").id][0] = params.target_x
 
 
-def analytic_accelerations(params: CartPoleParams, x_dot: ArrayLike, angle: ArrayLike, angle_dot: ArrayLike,
-                           force: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
+def analytic_accelerations(params: CartPoleParams, x_dot: np.ndarray | float, angle: np.ndarray | float,
+                           angle_dot: np.ndarray | float, force: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     """Cart and pole accelerations of the cart-pole equations (Barto et al. 1983, frictionless
     or with viscous damping), for the uniform rod with I = m (2l)^2 / 12.
 
