@@ -1,10 +1,30 @@
-"""Shared test helpers: random stable z-policies built from their poles, and eq. 55 by hand."""
+"""Shared test helpers: the repository and its interpreter, running a command as a user types it, random stable
+z-policies built from their poles, and eq. 55 by hand."""
 
 from __future__ import annotations
 
 import pipeline  # noqa: F401, I001  (first: pins the numerical environment before numpy loads; pipeline.numerics)
+import os
+import subprocess
+import sys
+from pathlib import Path
+
 import numpy as np
 import pytest
+
+ROOT = Path(__file__).resolve().parents[1]   # the repository
+PY = sys.executable                          # the project's interpreter (.venv/bin/python)
+BIN = Path(PY).parent                        # its scripts: dvc, mkdocs, ruff, mypy
+SMOKE = ["profile=smoke", "progress=false", "workers=1"]   # a stage at smoke size, quietly, in one process
+
+
+def run_python(args, *, cwd=ROOT, timeout: float = 300, extra_env: dict | None = None,
+               **kw) -> subprocess.CompletedProcess:
+    """``python <args>`` as a user types it, in ``cwd``: output captured as text, no ``HYDRA_FULL_ERROR`` (which
+    would add tracebacks to the one-line errors the tests read), ``extra_env`` on top of the caller's."""
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env.update(extra_env or {})
+    return subprocess.run([PY, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env, **kw)
 
 
 # Files by their wall time in the suite, longest first (pytest --durations; tests/test_dvc_deps.py is a
@@ -127,10 +147,6 @@ def cartpole_imitation():
 def copy_worktree(dest):
     """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git); returns it."""
     import shutil
-    import subprocess
-    from pathlib import Path
-
-    from pipeline.app import ROOT
 
     dest = Path(dest)
     files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,

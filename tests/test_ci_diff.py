@@ -9,11 +9,11 @@ bare ``NaN`` token, and lists are skipped. No pipeline runs here.
 import importlib.util
 import json
 import math
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+
 _spec = importlib.util.spec_from_file_location("ci_verdict", ROOT / "ci" / "verdict.py")
 verdict = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(verdict)

@@ -8,17 +8,13 @@ import subprocess
 import sys
 
 import pytest
-
-from pipeline.app import ROOT
-
-PY = sys.executable
+from conftest import ROOT, run_python
 
 
 def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([PY, *args, f"hydra.run.dir={tmp_path / 'run'}"] if args[1].startswith("pipeline.")
-                          and args[1] != "pipeline.play" else [PY, *args], cwd=ROOT, capture_output=True, text=True,
-                          timeout=timeout, env=env)
+    """A stage's Hydra run directory under ``tmp_path`` (play is no Hydra app)."""
+    hydra = args[1].startswith("pipeline.") and args[1] != "pipeline.play"
+    return run_python([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args, timeout=timeout)
 
 
 @pytest.mark.parametrize("override, words", [

@@ -31,14 +31,11 @@ from pathlib import Path
 
 import pytest
 
-from conftest import copy_worktree
-from pipeline.app import ROOT
+from conftest import BIN, PY, ROOT, copy_worktree
 
 sys.path.insert(0, str(ROOT / "ci"))
 import smoke as ci_smoke  # noqa: E402  (ci/smoke.py: the smoke check's copy and its snapshot)
 
-PY = sys.executable
-BIN = Path(PY).parent
 PROBE = Path(__file__).resolve().parent / "probe"
 CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes

@@ -30,7 +30,8 @@ import pytest
 import yaml
 from conftest import copy_worktree
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+
 DVC_YAML = yaml.safe_load((ROOT / "dvc.yaml").read_text())
 PLOTS = {path: props for entry in DVC_YAML["plots"] for path, props in entry.items()}
 

@@ -8,7 +8,6 @@ import math
 import os
 import signal
 import subprocess
-import sys
 import time
 import zipfile
 from pathlib import Path
@@ -17,16 +16,12 @@ import numpy as np
 import pytest
 
 import pipeline.io as pio
-from pipeline.app import ROOT
 from pipeline.io import CorruptFileError, Folder, npz_bytes
-
-PY = sys.executable
-SMOKE = ["profile=smoke", "progress=false", "workers=1"]
+from conftest import PY, ROOT, SMOKE, run_python
 
 
 def run(args, timeout=300, **kw) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    return subprocess.run([PY, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout, env=env, **kw)
+    return run_python(args, timeout=timeout, **kw)
 
 
 def error_lines(res) -> list:

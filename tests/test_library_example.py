@@ -11,11 +11,11 @@ from __future__ import annotations
 import re
 import subprocess
 import sys
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+
 EXAMPLE = ROOT / "examples" / "own_plant.py"
 PAGE = ROOT / "docs" / "library.md"
 HEADING = "## Use the library on your own plant"

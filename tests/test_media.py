@@ -12,7 +12,6 @@ from __future__ import annotations
 import io
 import os
 import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -25,7 +24,7 @@ from pipeline.config import ConfigError
 from pipeline.io import json_bytes, npz_bytes
 from zpolicy.render import caption
 
-PY = sys.executable
+from conftest import PY
 
 
 def test_a_caption_writes_white_text_into_the_top_left_corner_only():

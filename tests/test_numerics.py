@@ -13,7 +13,6 @@ import json
 import logging
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -21,7 +20,8 @@ import pytest
 from pipeline import app, numerics
 from pipeline.app import ROOT
 
-PY = sys.executable
+from conftest import PY
+
 _PIN_VARS = ("OPENBLAS_CORETYPE", "OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "NPY_DISABLE_CPU_FEATURES",
              "NPY_ENABLE_CPU_FEATURES")
 

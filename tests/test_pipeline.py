@@ -18,7 +18,6 @@ import posixpath
 import re
 import shlex
 import subprocess
-import sys
 import time
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import is_dataclass
@@ -30,24 +29,22 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from pipeline import experiments
-from pipeline.app import CONF, ROOT, expand_shorthand
+from pipeline.app import CONF, expand_shorthand
 from pipeline.compose import compose as compose_params
 from pipeline.config import ConfigError
 from pipeline.experiments.base import Experiment
 from pipeline.io import Folder, npz_bytes
+from conftest import BIN, PY, ROOT, run_python
 
-PY = sys.executable
-BIN = Path(PY).parent
 STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render",
                  "report", "analyse", "media", "score", "gym_metrics", "analyse_model",
                  "render_analysis")
 
 
 def run(args, cwd=ROOT, timeout=300) -> subprocess.CompletedProcess:
-    """``python <args>`` as a user types it: no HYDRA_FULL_ERROR (which would add tracebacks)."""
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    env.update(PATH=f"{BIN}:{env.get('PATH', '')}", DVC_NO_ANALYTICS="1")
-    return subprocess.run([PY, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env)
+    """``python <args>`` as a user types it, with the environment's scripts (dvc) first on PATH."""
+    return run_python(args, cwd=cwd, timeout=timeout,
+                      extra_env={"PATH": f"{BIN}:{os.environ.get('PATH', '')}", "DVC_NO_ANALYTICS": "1"})
 
 
 def one_error_line(res: subprocess.CompletedProcess) -> str:

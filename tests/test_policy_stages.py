@@ -5,20 +5,17 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 
 import numpy as np
 import pytest
 
-from pipeline.app import ROOT
 from zpolicy.policy_file import read
+from conftest import SMOKE, run_python
 
-PY = sys.executable
-SMOKE = ["profile=smoke", "progress=false", "workers=1"]
 
 
 def run(args, timeout=300) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, "-m", *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    return run_python(["-m", *args], timeout=timeout)
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,8 @@ from pathlib import Path
 import pytest
 from conftest import copy_worktree
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import ROOT
+
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 VENV_COMMAND = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+")  # an executable of the environment, named
 STARTS_WITH_ONE = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+(\s|$)")  # a command (not prose like `.venv/bin/...`)

@@ -5,16 +5,15 @@ from __future__ import annotations
 
 import json
 import subprocess
-import sys
 from pathlib import Path
 
 import pytest
 from hydra import compose, initialize_config_dir
 
-from pipeline.app import CONF, ROOT, load
+from pipeline.app import CONF, load
 from pipeline.sweeps.study import family, rank_key
+from conftest import run_python
 
-PY = sys.executable
 TINY = ["progress=false", "workers=1", "cartpole.train.runs=1", "cartpole.learners.reg.updates=2",
         "cartpole.learners.reg.horizon=100", "cartpole.generalise.horizon=100",
         "cartpole.generalise.positions.count=2", "cartpole.generalise.angles.count=2"]
@@ -22,7 +21,7 @@ STUDIES = ("trials", "sigma", "degree", "estimator", "step", "regulariser")
 
 
 def run(args, timeout=600) -> subprocess.CompletedProcess:
-    return subprocess.run([PY, *args], cwd=ROOT, capture_output=True, text=True, timeout=timeout)
+    return run_python(args, timeout=timeout)
 
 
 @pytest.mark.slow

@@ -9,7 +9,6 @@ import csv
 import json
 import os
 import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -22,9 +21,9 @@ from pipeline.metrics import below_start, collapsed, hit_floor
 from pipeline.sweeps.discover import expand_sweep, expected_jobs, load, stale_reason
 from pipeline.sweeps.tables import final_reward_pivot, job_table, short_name, swept_keys
 
-ROOT = Path(__file__).resolve().parents[1]
+from conftest import PY, ROOT
+
 CONF = ROOT / "conf"
-PY = sys.executable
 
 # ----------------------------------------------------------------------------- metrics
 

@@ -71,7 +71,7 @@ def references_section(references: dict) -> list:
         return ["No configured experiment has a `references` section.", ""]
     sizes = sorted({k[len("perturbed_"):-len("_failure_fraction")] for rows in references.values()
                     for r in rows.values() for k in r if k.endswith("_failure_fraction")})
-    head = " | ".join(f"{p} errors: median return, failing" for p in sizes)
+    head = " | ".join(f"{p.replace('pct', '%')} errors: median return, failed" for p in sizes)
     out = ["What each configured experiment's learned policy is measured against (stage `references_model`, for "
            "the experiments with a `<experiment>.references` section): a full-state discrete LQR designed on "
            "MuJoCo's linearisation (`zpolicy.state_feedback.full_state_lqr`; it reads every position and "

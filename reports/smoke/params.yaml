@@ -1,3 +1,10 @@
+modules:
+  cartpole:
+    kind: module
+    plant: cartpole
+  robot:
+    kind: module
+    plant: ball_interception
 cartpole:
   plant:
     mass_cart: 1.0
@@ -409,6 +416,17 @@ inverted_pendulum:
       high: 3.0
       count: 3
     horizon: 100
+  references:
+    q:
+    - 1.0
+    - 10.0
+    - 0.1
+    - 0.1
+    r: 1.0
+    perturbations:
+    - 0.05
+    draws: 10
+    horizon: 100
   media:
     seconds: 5.0
     camera: null
@@ -599,6 +617,19 @@ inverted_double_pendulum:
       high: 0.3
       count: 3
     horizon: 100
+  references:
+    q:
+    - 1.0
+    - 1.0
+    - 1.0
+    - 0.0
+    - 0.0
+    - 0.0
+    r: 1.0
+    perturbations:
+    - 0.05
+    draws: 10
+    horizon: 100
   media:
     seconds: 5.0
     camera: null
@@ -620,7 +651,38 @@ in_dir: null
 out_dir: null
 timings: null
 resume: false
+trained:
+  cartpole-reg:
+    experiment: cartpole
+    variant: reg
+    plant: cartpole
+  cartpole-unreg:
+    experiment: cartpole
+    variant: unreg
+    plant: cartpole
+  robot-enac:
+    experiment: robot
+    variant: enac
+    plant: ball_interception
+  robot-no_line_search:
+    experiment: robot
+    variant: no_line_search
+    plant: ball_interception
+evaluated:
+  robot-enac:
+    experiment: robot
+    variant: enac
+    plant: ball_interception
+  robot-no_line_search:
+    experiment: robot
+    variant: no_line_search
+    plant: ball_interception
 generalised:
+  inverted_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
+  inverted_double_pendulum:
+    model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_double_pendulum.xml
+referenced:
   inverted_pendulum:
     model_file: .venv/lib/python3.11/site-packages/gymnasium/envs/mujoco/assets/inverted_pendulum.xml
   inverted_double_pendulum:
