@@ -169,8 +169,8 @@ def test_committed_smoke_baseline_is_finite_and_judges_itself_clean():
     smoke = ROOT / "reports" / "smoke"
     assert (smoke / "params.yaml").is_file(), "no committed smoke baseline: run `make smoke`"
     files = sorted((smoke / "metrics").glob("*.json"))
-    assert [f.name for f in files] == ["analysis.json", "cartpole.json", "gym.json", "models.json", "references.json",
-                                       "robot.json"]
+    assert [f.name for f in files] == ["analysis.json", "cartpole.json", "gym.json", "model_references.json",
+                                       "models.json", "references.json", "robot.json"]
     for f in files:
         for key, value in verdict.flatten(json.loads(f.read_text())).items():
             assert isinstance(value, (int, float)) and math.isfinite(value), (f.name, key, value)

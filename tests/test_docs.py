@@ -347,6 +347,7 @@ def test_mkdocs_builds_strictly(tmp_path):
     assert "cartpole.learners.reg" in config and "<table>" in config
     assert (site / "reports" / "figures" / "fig3.png").is_file()
     assert (site / "reports" / "media" / "cartpole_reg.gif").is_file()
+    assert (site / "reports" / "media" / "cartpole_reg.mp4").is_file()  # the report links the MP4s
     assert 'src="reports/figures/fig3.png"' in (site / "index.html").read_text()
     assert "doc-heading" in (site / "api" / "learn.html").read_text(), "the API pages are empty"
     for page in site.rglob("*.html"):

@@ -39,7 +39,7 @@ def test_the_wheel_requires_numpy_scipy_and_mujoco_only(wheel):
     unconditional = sorted(r.split(">")[0].split("<")[0].split("=")[0].strip() for r in requires if "extra ==" not in r)
     assert unconditional == ["mujoco", "numpy", "scipy"]
     extras = {r.split("extra ==")[1].strip().strip("'\"") for r in requires if "extra ==" in r}
-    assert extras == {"analysis", "gym", "progress", "slurm"}
+    assert extras == {"analysis", "gym", "progress", "slurm", "video"}
     assert [r for r in requires if r.startswith("gymnasium")] and all("extra == \"gym\"" in r.replace("'", '"')
                                                                     for r in requires if r.startswith("gymnasium"))
     assert not any(n in r for r in requires if "extra ==" not in r for n in ("dvc", "hydra", "pandas", "matplotlib"))

@@ -1,7 +1,7 @@
 """mkdocs hook: the figures and clips of ``reports/`` become files of the site.
 
 The pages link them by their path from ``docs/`` (``../reports/figures/fig3.png``), which renders on
-GitHub as well; at build time this hook adds every ``reports/figures/*.png``, ``reports/media/*.gif``
+GitHub as well; at build time this hook adds every ``reports/figures/*.png``, ``reports/media/*.gif`` (and ``.mp4``)
 and ``reports/studies/**/*.png`` as a site file ``reports/...``, the report ``reports/REPORT.md`` and the
 studies' tables as pages, and rewrites those links to them, so the site is whole and offline without a
 copy or a symlink in ``docs/``.
@@ -15,8 +15,8 @@ from pathlib import Path
 from mkdocs.structure.files import File
 
 ROOT = Path(__file__).resolve().parents[2]
-PATTERNS = ("reports/figures/*.png", "reports/media/*.gif", "reports/studies/**/*.png", "reports/REPORT.md",
-            "reports/studies/*/table.md")
+PATTERNS = ("reports/figures/*.png", "reports/media/*.gif", "reports/media/*.mp4", "reports/studies/**/*.png",
+            "reports/REPORT.md", "reports/studies/*/table.md")
 LINK = re.compile(r"\]\((?:\.\./)+(reports/[^)\s]+)\)")
 
 
