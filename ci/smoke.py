@@ -371,7 +371,7 @@ def check(out: Path, keep: bool, run_dir: Path | None = None) -> int:
         return 1
     rev = _git(ROOT, "rev-parse", "--short", "HEAD").strip() if (ROOT / ".git").exists() else "?"
     md = [f"## Smoke results of `{rev}` against the committed smoke baseline (`{SMOKE}/`)", "",
-          f"`profile=smoke`, both experiments, from nothing in {seconds:.0f} s.", ""]
+          f"`profile=smoke`, every experiment, from nothing in {seconds:.0f} s.", ""]
     md += [f"> note: {n}" for n in notes] + ([""] if notes else [])
     md += [(out / "verdict.md").read_text().rstrip(), "", params_md_verdict.rstrip(), "", "### Reproducibility", ""]
     md += ([f"**FAIL**: {p}" for p in problems] if problems else
