@@ -17,6 +17,15 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     return run_python([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args, timeout=timeout)
 
 
+def one_line_error(res, words) -> str:
+    """The one line on stderr of a stage refused with exit status 2; it names every one of ``words``."""
+    lines = [line for line in res.stderr.splitlines() if line.strip()]
+    assert res.returncode == 2 and len(lines) == 1, res.stderr
+    for word in words:
+        assert word in lines[0], res.stderr
+    return lines[0]
+
+
 @pytest.mark.parametrize("override, words", [
     ("inverted_pendulum.plant.actuator=motor", ["inverted_pendulum.plant.actuator", "'motor'", "'slide'"]),
     ("inverted_pendulum.plant.model=no/such.xml", ["inverted_pendulum.plant.model", "no such file"]),
@@ -39,11 +48,7 @@ def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2, res.stderr
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    for word in words:
-        assert word in lines[0]
+    assert one_line_error(res, words).startswith("error: ")
     assert not (tmp_path / "out").exists() and not (tmp_path / "run").exists()
 
 
@@ -57,10 +62,7 @@ def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_pa
 def test_the_registry_must_name_exactly_the_configured_experiments(override, words, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, res.stderr
-    for word in words:
-        assert word in lines[0], res.stderr
+    one_line_error(res, words)
     assert not (tmp_path / "out").exists()
 
 
@@ -152,13 +154,12 @@ def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules()
     assert exp.generalise_rule == "no failure within the horizon"
 
 
+@pytest.mark.parametrize("mapping, stage", [("generalised", "generalise_model"), ("referenced", "references_model")])
 @pytest.mark.slow
-def test_a_stale_generalised_entry_is_one_line(tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", "generalised={}",
+def test_a_stale_derived_entry_is_one_line(mapping, stage, tmp_path):
+    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", f"{mapping}={{}}",
                f"out_dir={tmp_path / 'out'}"], tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, res.stderr
-    assert "generalised.inverted_pendulum is None" in lines[0] and "python -m pipeline.compose" in lines[0]
+    one_line_error(res, [f"{mapping}.inverted_pendulum is None", "python -m pipeline.compose", stage])
 
 
 @pytest.mark.parametrize("override, words", [
@@ -170,20 +171,8 @@ def test_a_stale_generalised_entry_is_one_line(tmp_path):
 def test_a_bad_references_key_is_one_line_naming_it(override, words, tmp_path):
     res = run(["-m", "pipeline.references", "exp=inverted_pendulum", override, f"in_dir={tmp_path}",
                f"out_dir={tmp_path / 'out'}"], tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, res.stderr
-    for word in words:
-        assert word in lines[0], res.stderr
+    one_line_error(res, words)
     assert not (tmp_path / "out").exists()
-
-
-@pytest.mark.slow
-def test_a_stale_referenced_entry_is_one_line(tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", "referenced={}",
-               f"out_dir={tmp_path / 'out'}"], tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, res.stderr
-    assert "referenced.inverted_pendulum is None" in lines[0] and "references_model" in lines[0]
 
 
 @pytest.mark.parametrize("override, words", [
@@ -199,8 +188,5 @@ def test_the_experiments_with_a_module_name_themselves_and_their_learners(overri
     """dvc.yaml's demonstrate, imitate (modules), train (trained) and evaluate (evaluated) run over these mappings."""
     exp = "robot" if override.startswith("evaluated") else "cartpole"
     res = run(["-m", "pipeline.demonstrate", f"exp={exp}", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
-    lines = [line for line in res.stderr.splitlines() if line.strip()]
-    assert res.returncode == 2 and len(lines) == 1, res.stderr
-    for word in words:
-        assert word in lines[0], res.stderr
+    one_line_error(res, words)
     assert not (tmp_path / "out").exists()
