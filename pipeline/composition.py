@@ -210,10 +210,8 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
             raise ConfigError(f"modules.{n} must be the registry entry {{kind: module, plant: <a package of "
                               f"zpolicy/plants/>}} (conf/registry/{n}.yaml), got {entry!r}")
     want: Any  # the trained/evaluated mapping, then per configured experiment its entry (or None)
-    for mapping, step in (("trained", None), ("evaluated", "evaluate")):
-        want = {f"{n}-{v}": {"experiment": n, "variant": v, "plant": run.modules[n]["plant"]}
-                for n in run.modules if n in sections and (step is None or getattr(sections[n], step, None) is not None)
-                for v in sections[n].learners}
+    for mapping, step in (("trained", None), ("evaluated", "evaluate")):  # what the resolver derives from conf/
+        want = {k: v for k, v in plain(_learners(step, _root_=root)).items() if v["experiment"] in sections}
         got = {k: v for k, v in getattr(run, mapping).items() if v.get("experiment") in sections} \
             if all(isinstance(v, dict) for v in getattr(run, mapping).values()) else None
         if got != want:
