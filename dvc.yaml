@@ -14,7 +14,7 @@
 # every stage command to that root, also for `dvc exp run --temp` and queued experiments, whose
 # stages run in a copy under .dvc/tmp/exps/ that has no .venv/ (a relative .venv/bin/python fails
 # there); the shell expands it, so dvc.lock records the same command on every machine. The stages
-# pin their numerical environment themselves (pipeline/numerics.py), whatever the caller's shell.
+# pin their numerical environment themselves (pipeline/core/numerics.py), whatever the caller's shell.
 vars:
   - python: '"$DVC_ROOT"/.venv/bin/python'
   - app: >-
@@ -28,17 +28,17 @@ stages:
       cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/demonstrate.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/metrics.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -80,17 +80,17 @@ stages:
       deps:
         - data/${key}/demo.npz
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/imitate.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/metrics.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -134,16 +134,16 @@ stages:
       deps:
         - data/${item.experiment}/initial.json
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/metrics.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - pipeline/train.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -186,16 +186,16 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/anchor.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -236,17 +236,17 @@ stages:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/generalise.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -292,17 +292,17 @@ stages:
       deps:
         - data/${item.experiment}/train/${item.variant}
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/evaluate.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/metrics.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -349,16 +349,16 @@ stages:
       - pipeline/__init__.py
       - pipeline/analyse.py
       - pipeline/analysis.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis.py
@@ -407,17 +407,17 @@ stages:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/figures.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - pipeline/render_analysis.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -470,16 +470,16 @@ stages:
       - data/cartpole/train/reg
       - data/cartpole/generalise.json
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - pipeline/references.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -528,17 +528,17 @@ stages:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/media.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -588,17 +588,17 @@ stages:
       - data/robot/initial.json
       - data/robot/train/enac
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/robot.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/media.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -649,18 +649,18 @@ stages:
       - data/cartpole/initial.json
       - data/cartpole/demo.json
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/figures.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - pipeline/render.py
       - pipeline/stats.py
       - zpolicy/__init__.py
@@ -712,17 +712,17 @@ stages:
       - data/robot/demo.json
       - data/robot/initial.json
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/robot.py
       - pipeline/figures.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - pipeline/render.py
       - pipeline/stats.py
       - zpolicy/__init__.py
@@ -786,18 +786,18 @@ stages:
       - reports/figures            # every experiment's figures (stages fig3, fig4_5, fig_analysis, render_model)
       - reports/studies           # committed by `make studies`, never run by dvc repro
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/experiments/robot.py
-      - pipeline/io.py
-      - pipeline/jobs.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
       - pipeline/metrics.py
-      - pipeline/numerics.py
+      - pipeline/core/numerics.py
       - pipeline/report.py
       - pipeline/reporting/__init__.py
       - pipeline/reporting/configured.py
@@ -857,17 +857,17 @@ stages:
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/demonstrate.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -909,17 +909,17 @@ stages:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.npz
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
         - pipeline/imitate.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -962,17 +962,17 @@ stages:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/metrics.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - pipeline/train.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -1022,16 +1022,16 @@ stages:
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/analyse_model.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis.py
@@ -1077,16 +1077,16 @@ stages:
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/generalise.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1133,16 +1133,16 @@ stages:
         - data/${key}/train
         - pipeline/__init__.py
         - pipeline/references.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis.py
@@ -1190,16 +1190,16 @@ stages:
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/score.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -1246,17 +1246,17 @@ stages:
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/io.py
-        - pipeline/jobs.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
         - pipeline/media.py
-        - pipeline/numerics.py
+        - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1303,17 +1303,17 @@ stages:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/app.py
-        - pipeline/composition.py
-        - pipeline/config.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
         - pipeline/figures.py
-        - pipeline/io.py
-        - pipeline/jobs.py
-        - pipeline/numerics.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/render.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -1353,14 +1353,14 @@ stages:
       - data/analysis   # analysis.json of every configured experiment, generalise.json and references.json of those with the step
       - data/gym
       - pipeline/__init__.py
-      - pipeline/app.py
-      - pipeline/composition.py
-      - pipeline/config.py
+      - pipeline/core/app.py
+      - pipeline/core/composition.py
+      - pipeline/core/config.py
       - pipeline/experiments/__init__.py
       - pipeline/gym_metrics.py
-      - pipeline/io.py
-      - pipeline/jobs.py
-      - pipeline/numerics.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/controllers.py

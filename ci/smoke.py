@@ -20,7 +20,7 @@
   system's OpenGL renders), and rerunning the cart-pole trainings (the chaotic unregularised
   learner among them) from a shell that asks for other numerics (``OTHER_NUMERICS``: another
   OpenBLAS kernel, two threads, numpy's baseline loops; the stages pin their own,
-  ``pipeline/numerics.py``) changes no byte; any failure there fails the check too.
+  ``pipeline/core/numerics.py``) changes no byte; any failure there fails the check too.
   With ``--run DIR`` the check takes the smoke run that the tests made (tests/test_dvc_deps.py
   keeps its copy in ``$ZP_SMOKE_RUN``, prepared as here) instead of running the pipeline again;
   ``.ci/run`` does so, and falls back to its own run when the tests did not leave one.
@@ -257,7 +257,7 @@ def manifest_problems(repo: Path) -> list[str]:
     return problems
 
 
-# A caller whose shell asks for other numerics than the pin (pipeline/numerics.py): another OpenBLAS
+# A caller whose shell asks for other numerics than the pin (pipeline/core/numerics.py): another OpenBLAS
 # kernel (Prescott runs on every x86-64), two BLAS threads, numpy's baseline loops only.
 OTHER_NUMERICS = {"OPENBLAS_CORETYPE": "Prescott", "OPENBLAS_NUM_THREADS": "2", "OMP_NUM_THREADS": "2",
                   "NPY_DISABLE_CPU_FEATURES": "X86_V3 X86_V4 AVX512_ICL AVX512_SPR"}

@@ -41,4 +41,4 @@ hydra:
   callbacks:
     # a run or sweep refuses to start in a directory that already holds one, and then touches nothing
     fresh_output_dir:
-      _target_: pipeline.callbacks.FreshOutputDir
+      _target_: pipeline.core.callbacks.FreshOutputDir

@@ -27,7 +27,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline.io import atomic_write
+from pipeline.core.io import atomic_write
 from pipeline.sweeps import discover, tables
 from pipeline.sweeps.figure import sweep_figure
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("analysis.json", "analysis.npz")
 log = logging.getLogger(__name__)

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("analysis.json",)
 log = logging.getLogger(__name__)
@@ -44,7 +44,7 @@ def loop_summary(plant_ss, controller, theta) -> dict:
 @app.stage("analyse_model", OUTPUTS)
 def main(run: app.Run) -> None:
     """Analyse the selected configured experiment's demonstrator, imitation and learned policies."""
-    from pipeline.config import ConfigError
+    from pipeline.core.config import ConfigError
     from zpolicy.analysis import linearise_plant
     from zpolicy.controllers import SumController
     from zpolicy.rollout import evaluate

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("anchor.json",)
 log = logging.getLogger(__name__)

@@ -34,7 +34,7 @@ import numpy as np
 from hydra import compose, initialize_config_dir
 
 from pipeline import experiments
-from pipeline.app import CONF, load
+from pipeline.core.app import CONF, load
 from zpolicy.controllers import SumController
 from zpolicy.estimators import enac
 from zpolicy.learn import train

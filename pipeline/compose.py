@@ -13,9 +13,9 @@ import sys
 
 from omegaconf import OmegaConf
 
-from pipeline.app import ROOT, compose_config, load
-from pipeline.config import ConfigError
-from pipeline.io import atomic_write
+from pipeline.core.app import ROOT, compose_config, load
+from pipeline.core.config import ConfigError
+from pipeline.core.io import atomic_write
 
 
 def compose(overrides=()) -> str:
@@ -24,7 +24,7 @@ def compose(overrides=()) -> str:
     Raises
     ------
     ConfigError
-        One line naming the key, or the group and its options (:func:`pipeline.app.compose_config`).
+        One line naming the key, or the group and its options (:func:`pipeline.core.app.compose_config`).
     """
     cfg = compose_config(overrides)
     load(cfg)

@@ -11,7 +11,7 @@ import logging
 
 import numpy as np
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("demo.npz", "demo.json")
 log = logging.getLogger(__name__)

@@ -16,7 +16,7 @@ import logging
 
 import numpy as np
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("evaluate.json",)
 log = logging.getLogger(__name__)

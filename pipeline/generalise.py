@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("generalise.json",)
 log = logging.getLogger(__name__)
@@ -26,7 +26,7 @@ log = logging.getLogger(__name__)
 def main(run: app.Run) -> None:
     """Generalisation test of the trained learners (exp=cartpole, or a configured experiment with generalise)."""
     exp = run.experiment
-    if getattr(exp.cfg, "generalise", None) is None:  # one line, exit 2 (pipeline.app)
+    if getattr(exp.cfg, "generalise", None) is None:  # one line, exit 2 (pipeline.core.app)
         raise AttributeError("generalise", name="generalise", obj=exp.cfg)
     result = {"rule": exp.generalise_rule, "horizon": exp.cfg.generalise.horizon, "variants": {}}
     if run.config.policy_file is not None:  # one policy file instead of the learners

@@ -27,7 +27,7 @@ from __future__ import annotations
 import logging
 from typing import Any
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("metrics/gym.json", "metrics/models.json", "metrics/model_references.json", "policies/")
 REFERENCE_ROWS = ("lqr", "demonstrator", "imitation", "learned")

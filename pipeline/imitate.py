@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 OUTPUTS = ("initial.json",)
 log = logging.getLogger(__name__)

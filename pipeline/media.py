@@ -20,7 +20,7 @@ import logging
 
 import numpy as np
 
-from pipeline import app
+from pipeline.core import app
 from zpolicy.render import caption, gif_bytes, mp4_bytes, render_episode
 
 FPS = 10              # frames per simulated second (one per control step where 10 does not divide the control rate)

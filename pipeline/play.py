@@ -49,8 +49,9 @@ from typing import cast
 
 import numpy as np
 
-from pipeline import app, experiments
-from pipeline.config import ConfigError
+from pipeline import experiments
+from pipeline.core import app
+from pipeline.core.config import ConfigError
 from zpolicy.render import render_episode, write_gif
 from zpolicy.rollout import evaluate
 

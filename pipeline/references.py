@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 log = logging.getLogger(__name__)
 
@@ -32,7 +32,7 @@ def main(run: app.Run) -> None:
     """References for the cart-pole learner ``variant`` (exp=cartpole), or a configured experiment's."""
     exp = run.experiment
     if getattr(exp, "references_outputs", None) is not None:  # a configured experiment
-        if getattr(exp.cfg, "references", None) is None:  # one line, exit 2 (pipeline.app)
+        if getattr(exp.cfg, "references", None) is None:  # one line, exit 2 (pipeline.core.app)
             raise AttributeError("references", name="references", obj=exp.cfg)
         result = exp.references(run.require_inputs("the demonstration, the imitation and the training"))
         run.out.write_json("references.json", result)

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import logging
 
-from pipeline import app
+from pipeline.core import app
 
 log = logging.getLogger(__name__)
 

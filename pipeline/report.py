@@ -15,8 +15,8 @@ import sys
 
 import yaml
 
-from pipeline import app
-from pipeline.io import Folder
+from pipeline.core import app
+from pipeline.core.io import Folder
 from pipeline.reporting import configured, paper, studies
 
 OUTPUTS = ("REPORT.md",)

@@ -38,8 +38,8 @@ PERTURBATION = 0.05
 def _experiment():
     """The cart-pole experiment of today's composed config (params.yaml)."""
     from pipeline import experiments
-    from pipeline.app import ROOT
-    from pipeline.config import ConfigError
+    from pipeline.core.app import ROOT
+    from pipeline.core.config import ConfigError
     import yaml
 
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
@@ -296,7 +296,7 @@ def main(argv=None) -> int:
     pd.DataFrame({n: a["summary"] for n, a in arms.items()}).T.to_csv(out / "table.csv")
     fig = pareto_figure(arms, refs)
     fig.savefig(out / "pareto.png", dpi=110, metadata={"Software": None})
-    from pipeline.io import check_metrics
+    from pipeline.core.io import check_metrics
 
     metrics = {}
     for n, a in arms.items():  # a median that is not finite (most runs never reach -62) is no metric: say so

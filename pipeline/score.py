@@ -18,8 +18,8 @@ import logging
 
 import numpy as np
 
-from pipeline import app
-from pipeline.config import ConfigError
+from pipeline.core import app
+from pipeline.core.config import ConfigError
 
 OUTPUTS = ("score.json", "policy.json")
 log = logging.getLogger(__name__)

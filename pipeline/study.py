@@ -24,7 +24,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pipeline.io import atomic_write
+from pipeline.core.io import atomic_write
 from pipeline.sweeps import discover, study, tables
 
 OUTPUTS = ("study.json", "table.md", "table.csv", "figure.png")

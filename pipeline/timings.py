@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.app import read_timings
+from pipeline.core.app import read_timings
 
 
 def main(argv=None) -> int:

@@ -16,7 +16,8 @@ import logging
 
 import numpy as np
 
-from pipeline import app, metrics
+from pipeline import metrics
+from pipeline.core import app
 
 OUTPUTS = ("history.npz", "summary.json", "policies/")
 log = logging.getLogger(__name__)

@@ -3,7 +3,7 @@ z-policies built from their poles, and eq. 55 by hand."""
 
 from __future__ import annotations
 
-import pipeline  # noqa: F401, I001  (first: pins the numerical environment before numpy loads; pipeline.numerics)
+import pipeline  # noqa: F401, I001  (first: pins the numerical environment before numpy loads; pipeline.core.numerics)
 import os
 import subprocess
 import sys

@@ -122,7 +122,7 @@ def test_bad_certificate_config_is_one_line_before_any_work(override, message, t
     import subprocess
     import sys
 
-    from pipeline.app import ROOT
+    from pipeline.core.app import ROOT
 
     res = subprocess.run([sys.executable, "-m", "pipeline.train", "exp=cartpole", f"out_dir={tmp_path / 'out'}",
                           f"in_dir={tmp_path}", override, f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT,

@@ -114,8 +114,8 @@ def test_the_model_file_is_a_path_dvc_can_track():
     """A package's MJCF lies under .venv/ (what the stages run), a repository file relative to the repository."""
     from importlib import resources
 
-    from pipeline.app import compose_config
-    from pipeline.config import plain
+    from pipeline.core.app import compose_config
+    from pipeline.core.config import plain
     from pipeline.experiments.configured import tracked_model_file
 
     asset = str(resources.files("gymnasium").joinpath("envs/mujoco/assets/inverted_pendulum.xml"))
@@ -133,7 +133,7 @@ def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules()
     """ConfiguredExperiment.generalise: the slice's starts (first fastest), a success per run and start."""
     import numpy as np
 
-    from pipeline.composition import compose_config, load
+    from pipeline.core.composition import compose_config, load
 
     run, sections = load(compose_config(["profile=smoke", "exp=inverted_pendulum"]), only_run_experiment=True)
     assert run.generalised == {n: {"model_file": run.configured[n]["model_file"]}

@@ -132,7 +132,7 @@ def test_reset_puts_the_rollers_at_rest_and_drives_them():
 
 def test_without_the_dribbler_the_physics_is_the_old_one_bit_for_bit():
     # final states computed with the code before the dribbler (commit 1b53ad9), same starts and controls, under
-    # the pinned numerics (pipeline.numerics; numpy's sin below rounds differently with AVX-512 loops)
+    # the pinned numerics (pipeline.core.numerics; numpy's sin below rounds differently with AVX-512 loops)
     m = LEGACY.model
     assert (m.nq, m.nv, m.nu, m.nsensor, m.npair, m.ngeom) == (10, 9, 3, 0, 0, 6)
     batch = LEGACY.batch(3)

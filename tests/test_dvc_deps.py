@@ -43,7 +43,7 @@ CODE = ("pipeline/", "zpolicy/")
 PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resume", "configured", "generalised",
             "referenced", "modules", "trained", "evaluated"}
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
-# dvc.lock (read to refuse overwriting another stage's outputs; pipeline.io)
+# dvc.lock (read to refuse overwriting another stage's outputs; pipeline.core.io)
 NOT_INPUTS = {"params.yaml", "dvc.lock"}
 
 

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import pipeline.io as pio
-from pipeline.io import CorruptFileError, Folder, npz_bytes
+import pipeline.core.io as pio
+from pipeline.core.io import CorruptFileError, Folder, npz_bytes
 from conftest import PY, ROOT, SMOKE, run_python
 
 
@@ -409,7 +409,7 @@ def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stag
 
 def test_compose_names_the_group_as_typed_with_its_options():
     from pipeline.compose import compose
-    from pipeline.config import ConfigError
+    from pipeline.core.config import ConfigError
 
     with pytest.raises(ConfigError, match=(r"^experiment@cartpole: no option 'nope'; options: cartpole, "
                                            r"inverted_double_pendulum, inverted_pendulum, robot$")):
@@ -452,7 +452,7 @@ def test_an_unwritable_hand_run_directory_is_one_line(tmp_path):
 
 _FAILING_STAGE = """
 import sys
-from pipeline import app
+from pipeline.core import app
 
 @app.stage("probe", ("x.json",))
 def main(run):
@@ -592,7 +592,7 @@ def test_a_cart_pole_start_outside_the_failure_limits_is_refused_by_the_plant():
 def test_play_refuses_a_cart_pole_start_outside_the_failure_limits_in_one_line(tmp_path, start, shown):
     """``play start=[1e9,0]`` was accepted and 'failed' in one step."""
     from pipeline import experiments
-    from pipeline.app import compose_config, load
+    from pipeline.core.app import compose_config, load
 
     config, sections = load(compose_config([]))
     controller = experiments.get("cartpole")(sections["cartpole"], config.seed).controller

@@ -19,9 +19,9 @@ from hydra import compose, initialize_config_dir
 from PIL import Image
 
 from pipeline import experiments, media
-from pipeline.app import CONF, ROOT, load
-from pipeline.config import ConfigError
-from pipeline.io import json_bytes, npz_bytes
+from pipeline.core.app import CONF, ROOT, load
+from pipeline.core.config import ConfigError
+from pipeline.core.io import json_bytes, npz_bytes
 from zpolicy.render import caption
 
 from conftest import PY

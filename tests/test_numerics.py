@@ -1,4 +1,4 @@
-"""The pinned numerical environment (pipeline.numerics): the same bits whatever the caller's shell says.
+"""The pinned numerical environment (pipeline.core.numerics): the same bits whatever the caller's shell says.
 
 The unregularised learner is chaotic: a last-digit difference in one BLAS call or one ``exp``
 grows into a different history within a few updates. So a short unregularised training is run
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import pytest
 
-from pipeline import app, numerics
-from pipeline.app import ROOT
+from pipeline.core import app, numerics
+from pipeline.core.app import ROOT
 
 from conftest import PY
 
@@ -133,18 +133,18 @@ def test_a_stage_where_the_pin_does_not_hold_says_so_in_one_line(monkeypatch, ca
 
 
 def test_numpy_loaded_before_the_pin_is_reported():
-    code = "import numpy; import pipeline.numerics as n; print(n.check())"
+    code = "import numpy; import pipeline.core.numerics as n; print(n.check())"
     res = subprocess.run([PY, "-c", code], cwd=ROOT, env=_caller_env({"OPENBLAS_CORETYPE": "SandyBridge"}),
                          capture_output=True, text=True, timeout=60)
     assert res.returncode == 0, res.stderr
-    assert "numpy was loaded before pipeline.numerics" in res.stdout, res.stdout
+    assert "numpy was loaded before pipeline.core.numerics" in res.stdout, res.stdout
 
 
 def test_numpy_loaded_under_the_pinned_environment_is_not_reported():
     """A sweep's worker (joblib's loky) loads numpy before the stage's code, under the environment it inherited
     from the pinned parent: its kernels are the pinned ones, so there is nothing to warn about."""
-    code = ("import os, pipeline.numerics as n; os.environ.update(n.pin()); import subprocess, sys; "
-            "print(subprocess.run([sys.executable, '-c', 'import numpy; import pipeline.numerics as m; "
+    code = ("import os, pipeline.core.numerics as n; os.environ.update(n.pin()); import subprocess, sys; "
+            "print(subprocess.run([sys.executable, '-c', 'import numpy; import pipeline.core.numerics as m; "
             "print(m.check())'], capture_output=True, text=True).stdout)")
     res = subprocess.run([PY, "-c", code], cwd=ROOT, env=_caller_env({"OPENBLAS_CORETYPE": "SandyBridge"}),
                          capture_output=True, text=True, timeout=60)

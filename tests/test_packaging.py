@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from pipeline.app import ROOT
+from pipeline.core.app import ROOT
 
 
 def uv() -> str:

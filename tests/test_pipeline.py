@@ -29,11 +29,11 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from pipeline import experiments
-from pipeline.app import CONF, expand_shorthand
+from pipeline.core.app import CONF, expand_shorthand
 from pipeline.compose import compose as compose_params
-from pipeline.config import ConfigError
+from pipeline.core.config import ConfigError
 from pipeline.experiments.base import Experiment
-from pipeline.io import Folder, npz_bytes
+from pipeline.core.io import Folder, npz_bytes
 from conftest import BIN, PY, ROOT, run_python
 
 STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render",
@@ -513,7 +513,7 @@ def test_second_run_into_the_same_dir_is_refused(hand_run):
 def test_default_run_dir_is_timestamped_under_outputs():
     """Composed, not run (a run would write into the repository)."""
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        # the app names the job after the stage with this very override (pipeline.app.stage)
+        # the app names the job after the stage with this very override (pipeline.core.app.stage)
         cfg = compose(config_name="config", overrides=["exp=cartpole", "hydra.job.name=demonstrate"],
                       return_hydra_config=True)
     run_dir = str(cfg.hydra.run.dir)

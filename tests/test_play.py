@@ -22,8 +22,8 @@ from omegaconf import OmegaConf
 from PIL import Image
 
 from pipeline import experiments, play
-from pipeline.app import CONF, load
-from pipeline.io import json_bytes, npz_bytes
+from pipeline.core.app import CONF, load
+from pipeline.core.io import json_bytes, npz_bytes
 from zpolicy import policy_file
 from zpolicy.learn import train
 from zpolicy.plants import cartpole

@@ -53,7 +53,7 @@ def test_generalise_tests_a_policy_file_as_it_tests_the_runs(trained, tmp_path):
     from hydra import compose, initialize_config_dir
 
     from pipeline import experiments
-    from pipeline.app import CONF, load
+    from pipeline.core.app import CONF, load
 
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg, sections = load(compose(config_name="config", overrides=["profile=smoke"]))

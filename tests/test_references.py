@@ -200,7 +200,7 @@ def test_state_gain_perturbation_is_the_cartpoles_gain_perturbation(plant, lqr_g
 
 @pytest.fixture(scope="module")
 def gym_pendulum():
-    from pipeline.composition import compose_config, load
+    from pipeline.core.composition import compose_config, load
     from pipeline.experiments import experiment_class
 
     run, sections = load(compose_config(["profile=smoke", "exp=inverted_pendulum"]), only_run_experiment=True)

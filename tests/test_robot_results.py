@@ -12,8 +12,8 @@ from hydra import compose, initialize_config_dir
 
 import zpolicy.learn as learn
 from pipeline import experiments
-from pipeline.app import CONF, load
-from pipeline.config import ConfigError
+from pipeline.core.app import CONF, load
+from pipeline.core.config import ConfigError
 
 
 def _robot(*overrides: str):

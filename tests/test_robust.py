@@ -96,7 +96,7 @@ def test_cartpole_trials_from_the_generalisation_box(tmp_path):
     import subprocess
     import sys
 
-    from pipeline.app import ROOT
+    from pipeline.core.app import ROOT
 
     for override, message in [("robot.learners.enac.trial_starts=distribution", "robot.learners.enac.trial_starts"),
                               ("robot.learners.enac.perturb=0.1", "robot.learners.enac.perturb"),

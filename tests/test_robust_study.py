@@ -5,7 +5,7 @@ import sys
 
 import pytest
 
-from pipeline.app import ROOT
+from pipeline.core.app import ROOT
 from pipeline.robust import GOALS, markdown, sentences
 
 

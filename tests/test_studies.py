@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from hydra import compose, initialize_config_dir
 
-from pipeline.app import CONF, load
+from pipeline.core.app import CONF, load
 from pipeline.sweeps.study import family, rank_key
 from conftest import run_python
 

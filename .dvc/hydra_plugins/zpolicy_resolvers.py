@@ -5,7 +5,7 @@ for DVC's Hydra mode.
 imports the pipeline: without this module the composition ended in ``UnsupportedInterpolationType``.
 DVC puts ``hydra.plugins_path`` (``.dvc/config``: ``.dvc``) on ``sys.path`` while Hydra discovers its
 plugins, and Hydra imports every module of the ``hydra_plugins`` namespace package: importing
-:mod:`pipeline.composition` registers the resolvers. The pipeline's own compositions register them
+:mod:`pipeline.core.composition` registers the resolvers. The pipeline's own compositions register them
 themselves (``python -m pipeline.compose``, every stage).
 """
 
@@ -16,4 +16,4 @@ _ROOT = str(Path(__file__).resolve().parents[2])  # the repository (.dvc/hydra_p
 if _ROOT not in sys.path:
     sys.path.append(_ROOT)
 
-import pipeline.composition  # noqa: E402, F401  (registers the resolvers on import)
+import pipeline.core.composition  # noqa: E402, F401  (registers the resolvers on import)

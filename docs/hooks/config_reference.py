@@ -1,7 +1,7 @@
 """mkdocs hook: the configuration reference, generated from the schemas and ``conf/``.
 
 Every value is written once: the meaning of a key is the docstring or field comment of its schema
-(``pipeline/config.py``, the dataclasses of ``pipeline/experiments/*.py``, the library's
+(``pipeline/core/config.py``, the dataclasses of ``pipeline/experiments/*.py``, the library's
 ``LearnerConfig``, ``CartPoleParams``, ``BallInterceptionParams``, ``ModelParams``), its value is
 the one in the composed ``params.yaml`` (the full profile), and the comments of the ``conf/*.yaml``
 lines that set it are quoted beside it, with the file. The page ``docs/configuration.md`` holds the
@@ -34,10 +34,10 @@ ABSENT = "—"  # a key an instance of the schema does not have
 def _import_pipeline():
     if str(ROOT) not in sys.path:
         sys.path.insert(0, str(ROOT))
-    import pipeline.config
+    import pipeline.core.config
     import pipeline.experiments
 
-    return pipeline.config, pipeline.experiments
+    return pipeline.core.config, pipeline.experiments
 
 
 def own_docstring(cls) -> str:

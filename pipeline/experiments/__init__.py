@@ -35,7 +35,7 @@ def names() -> list[str]:
 def get(name: str):
     """The experiment class registered as ``name`` (one of :func:`names`)."""
     if name not in names():
-        from pipeline.config import ConfigError
+        from pipeline.core.config import ConfigError
 
         raise ConfigError(f"exp must be one of {', '.join(names())}, got {name!r} (an experiment is listed in "
                           f"{CONFIG.parent.name}/{CONFIG.name}'s defaults as `- experiment@{name}: <file>`)")
@@ -55,7 +55,7 @@ def experiment_class(name: str):
     runs never depends on reading ``conf/``.
     """
     if name in _NOT_EXPERIMENTS or not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-        from pipeline.config import ConfigError
+        from pipeline.core.config import ConfigError
 
         raise ConfigError(f"{name!r} cannot name an experiment (reserved or not an identifier)")
     if not is_configured(name):

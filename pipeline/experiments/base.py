@@ -14,7 +14,7 @@ from functools import cached_property
 
 import numpy as np
 
-from pipeline.config import ConfigError, typed
+from pipeline.core.config import ConfigError, typed
 from zpolicy import streams
 from zpolicy.imitation import UnstableImitationWarning, fit_zpolicy
 from zpolicy.learn import History, LearnerConfig
@@ -58,7 +58,7 @@ class Experiment:
 
     @classmethod
     def parse(cls, node, path: str):
-        """The experiment's config section, typed (see :func:`pipeline.config.typed`)."""
+        """The experiment's config section, typed (see :func:`pipeline.core.config.typed`)."""
         section = typed(cls.schema, node, path)
         for name, learner in section.learners.items():
             key = f"{path}.learners.{name}"

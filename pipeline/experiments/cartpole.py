@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import metrics
-from pipeline.config import Axis, ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
+from pipeline.core.config import Axis, ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
 from zpolicy.learn import LearnerConfig

@@ -111,7 +111,7 @@ class ConfiguredExperiment(Experiment):
         from zpolicy.state_feedback import full_state_lqr
 
         ref, plant = self.cfg.references, self.plant
-        if ref is None:  # one line, exit 2 (pipeline.app)
+        if ref is None:  # one line, exit 2 (pipeline.core.app)
             raise AttributeError("references", name="references", obj=self.cfg)
         try:
             K = full_state_lqr(linearise_plant(plant), ref.q, ref.r)

@@ -9,7 +9,7 @@ from typing import Dict, List, Optional
 import mujoco
 import numpy as np
 
-from pipeline.config import Axis, ImitateConfig, PolicyConfig, finite, need
+from pipeline.core.config import Axis, ImitateConfig, PolicyConfig, finite, need
 from zpolicy.learn import LearnerConfig
 from zpolicy.plants.model import ModelParams, ModelPlant
 
@@ -31,7 +31,7 @@ def tracked_model_file(spec) -> str:
     import sys
     from pathlib import Path
 
-    from pipeline.io import ROOT
+    from pipeline.core.io import ROOT
     from zpolicy.plants.model import model_path
 
     path = Path(os.path.abspath(model_path(spec)))

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline import metrics
-from pipeline.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
+from pipeline.core.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy import streams
 from zpolicy.demonstrators import teleoperator_demo

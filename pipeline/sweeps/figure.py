@@ -12,7 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402  (after choosing the non-interacti
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
-from pipeline.io import atomic_write  # noqa: E402
+from pipeline.core.io import atomic_write  # noqa: E402
 from pipeline.sweeps.discover import Job  # noqa: E402
 from pipeline.sweeps.tables import final_rewards  # noqa: E402
 

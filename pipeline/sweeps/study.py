@@ -52,7 +52,7 @@ def generalisation(job: Job) -> dict | None:
     from hydra import compose, initialize_config_dir
 
     from pipeline import experiments
-    from pipeline.app import CONF, load
+    from pipeline.core.app import CONF, load
 
     config = None if job.dir is None else job.dir / ".hydra" / "config.yaml"
     if config is None or not config.exists() or not job.history or "theta" not in job.history:

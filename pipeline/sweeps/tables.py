@@ -14,7 +14,7 @@ from typing import cast
 import numpy as np
 import pandas as pd
 
-from pipeline.io import atomic_write
+from pipeline.core.io import atomic_write
 from pipeline.metrics import below_start, collapsed
 from pipeline.sweeps.discover import Job, overrides_dict, sweep_command
 

@@ -7,7 +7,7 @@ At exit it writes ``<ZPOLICY_PROBE_DIR>/<pid>.json``:
 - ``opened``: every file opened for reading (Python's ``open`` audit event, and the MuJoCo loaders,
   which open their model file in C);
 - ``params``: every config key the typed config handed out to the stage (an attribute read on the
-  dataclass objects that :func:`pipeline.config.typed` built, leaves only, once the config is typed
+  dataclass objects that :func:`pipeline.core.config.typed` built, leaves only, once the config is typed
   and checked: the checks read every key of a section and decide nothing else), and the top-level
   keys read from the raw ``Run.params`` mapping.
 """
@@ -49,7 +49,7 @@ def _install(out_dir: str, argv: list) -> None:
 
     import pipeline  # noqa: F401  (first: the numerical pin, before numpy loads)
     import mujoco
-    import pipeline.config as config
+    import pipeline.core.config as config
 
     for cls, name in ((mujoco.MjModel, "from_xml_path"), (mujoco.MjModel, "from_binary_path"),
                       (mujoco.MjSpec, "from_file")):
@@ -109,7 +109,7 @@ def _install(out_dir: str, argv: list) -> None:
             read.update(map(str, self))
             return super().items()
 
-    import pipeline.app as app
+    import pipeline.core.app as app
 
     prepare = app._prepare
 

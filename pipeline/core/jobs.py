@@ -6,8 +6,8 @@ import json
 import logging
 from pathlib import Path
 
-from pipeline.config import RunConfig
-from pipeline.io import Folder, atomic_write, json_bytes
+from pipeline.core.config import RunConfig
+from pipeline.core.io import Folder, atomic_write, json_bytes
 
 log = logging.getLogger("zpolicy")
 
@@ -24,7 +24,7 @@ def _sweep_job(run_cfg: RunConfig) -> dict | None:
     hc = HydraConfig.get()
     if hc.mode != RunMode.MULTIRUN:
         return None
-    from pipeline.callbacks import without_resume
+    from pipeline.core.callbacks import without_resume
 
     return {"num": int(hc.job.num), "overrides": without_resume(hc.overrides.task)}
 

@@ -11,8 +11,8 @@ import re
 from typing import Any, cast
 
 from pipeline import experiments
-from pipeline.config import ConfigError, RunConfig, plain, typed
-from pipeline.io import ROOT
+from pipeline.core.config import ConfigError, RunConfig, plain, typed
+from pipeline.core.io import ROOT
 
 CONF = ROOT / "conf"
 SECTIONS = ("plant", "policy", "learner", "learners", "train", "demo", "imitate", "generalise", "anchor",

@@ -1,6 +1,6 @@
 """What every stage shares: the Hydra entry point, one-line config errors, logging, folders, timings.
 
-The config itself is made in :mod:`pipeline.composition`; sweep jobs' records are :mod:`pipeline.jobs`.
+The config itself is made in :mod:`pipeline.core.composition`; sweep jobs' records are :mod:`pipeline.core.jobs`.
 
 A stage is ``@stage("name", outputs=...)`` over a function of a :class:`Run`. Run by
 DVC, the app reads ``params.yaml`` (``--config-dir . --config-name params``) and
@@ -21,9 +21,10 @@ from functools import cached_property
 from pathlib import Path
 from typing import NoReturn
 
-from pipeline import experiments, numerics
+from pipeline import experiments
+from pipeline.core import numerics
 from zpolicy import lifeline
-from pipeline.composition import (  # noqa: F401  (CONF, ROOT, compose_config, load ...: pipeline.app's API too)
+from pipeline.core.composition import (  # noqa: F401  (CONF, ROOT, compose_config, load ...: pipeline.core.app's API too)
     CONF,
     ROOT,
     SECTIONS,
@@ -35,9 +36,9 @@ from pipeline.composition import (  # noqa: F401  (CONF, ROOT, compose_config, l
     expand_shorthand,
     load,
 )
-from pipeline.config import ConfigError, RunConfig, plain
-from pipeline.io import Folder, atomic_write, json_bytes
-from pipeline.jobs import JOB_RECORD, _sweep_job, _write_job, resume_job  # noqa: F401  (pipeline.app.resume_job)
+from pipeline.core.config import ConfigError, RunConfig, plain
+from pipeline.core.io import Folder, atomic_write, json_bytes
+from pipeline.core.jobs import JOB_RECORD, _sweep_job, _write_job, resume_job  # noqa: F401  (pipeline.core.app.resume_job)
 
 log = logging.getLogger("zpolicy")
 _WHOLE_PIPELINE = ("report", "gym_metrics")  # stages that are not run per experiment

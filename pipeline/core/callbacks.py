@@ -60,7 +60,7 @@ class FreshOutputDir(Callback):
 
     A sweep started again with ``resume=true`` and the same overrides is taken up where it
     stopped: each job with a complete result is kept, the others run again
-    (:func:`pipeline.app.resume_job`).
+    (:func:`pipeline.core.app.resume_job`).
     """
 
     def on_run_start(self, config, **kwargs) -> None:

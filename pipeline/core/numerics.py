@@ -72,7 +72,7 @@ def pin() -> dict:
     # a numpy loaded under this very environment (a sweep's worker inherits it) chose the pinned kernels already
     inherited = all(os.environ.get(k) == v for k, v in env.items()) and not enabled
     if "numpy" in sys.modules and not inherited:
-        _PROBLEMS.append("numpy was loaded before pipeline.numerics: its kernels were chosen already")
+        _PROBLEMS.append("numpy was loaded before pipeline.core.numerics: its kernels were chosen already")
     os.environ.update(env)
     _PINNED.update(env)
     return dict(env)

@@ -25,7 +25,7 @@ import numpy as np
 
 from zpolicy._files import atomic_write as zpolicy_atomic_write
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 # What a stage may rely on in each file it reads, by the name it is read under (shell patterns):
 # JSON files: field -> kind ("number", "int", "numbers", "list", "mapping"); .npz files: array names.
