@@ -37,7 +37,7 @@ stages:
         - pipeline/experiments/base.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
-        - pipeline/metrics.py
+        - pipeline/reporting/metrics.py
         - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -89,7 +89,7 @@ stages:
         - pipeline/imitate.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
-        - pipeline/metrics.py
+        - pipeline/reporting/metrics.py
         - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -142,7 +142,7 @@ stages:
         - pipeline/experiments/base.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
-        - pipeline/metrics.py
+        - pipeline/reporting/metrics.py
         - pipeline/core/numerics.py
         - pipeline/train.py
         - zpolicy/__init__.py
@@ -194,7 +194,7 @@ stages:
       - pipeline/experiments/cartpole.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -245,7 +245,7 @@ stages:
       - pipeline/generalise.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -301,7 +301,7 @@ stages:
         - pipeline/experiments/base.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
-        - pipeline/metrics.py
+        - pipeline/reporting/metrics.py
         - pipeline/core/numerics.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
@@ -348,7 +348,7 @@ stages:
       - data/cartpole/train/unreg
       - pipeline/__init__.py
       - pipeline/analyse.py
-      - pipeline/analysis.py
+      - pipeline/reporting/analysis.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
@@ -357,7 +357,7 @@ stages:
       - pipeline/experiments/cartpole.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -413,10 +413,10 @@ stages:
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/figures.py
+      - pipeline/reporting/figures.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - pipeline/render_analysis.py
       - zpolicy/__init__.py
@@ -478,7 +478,7 @@ stages:
       - pipeline/experiments/cartpole.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - pipeline/references.py
       - zpolicy/__init__.py
@@ -537,7 +537,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/media.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -597,7 +597,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/media.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
@@ -652,17 +652,17 @@ stages:
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
-      - pipeline/efficiency.py
+      - pipeline/reporting/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/figures.py
+      - pipeline/reporting/figures.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - pipeline/render.py
-      - pipeline/stats.py
+      - pipeline/reporting/stats.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -718,13 +718,13 @@ stages:
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/robot.py
-      - pipeline/figures.py
+      - pipeline/reporting/figures.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - pipeline/render.py
-      - pipeline/stats.py
+      - pipeline/reporting/stats.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -789,22 +789,22 @@ stages:
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
-      - pipeline/efficiency.py
+      - pipeline/reporting/efficiency.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/experiments/robot.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
-      - pipeline/metrics.py
+      - pipeline/reporting/metrics.py
       - pipeline/core/numerics.py
       - pipeline/report.py
       - pipeline/reporting/__init__.py
-      - pipeline/reporting/configured.py
-      - pipeline/reporting/paper.py
-      - pipeline/reporting/studies.py
+      - pipeline/reporting/sections/configured.py
+      - pipeline/reporting/sections/paper.py
+      - pipeline/reporting/sections/studies.py
       - pipeline/robust.py
-      - pipeline/stats.py
+      - pipeline/reporting/stats.py
       - pipeline/sweeps/__init__.py
       - pipeline/sweeps/discover.py
       - pipeline/sweeps/study.py
@@ -971,7 +971,7 @@ stages:
         - pipeline/experiments/configured_schema.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
-        - pipeline/metrics.py
+        - pipeline/reporting/metrics.py
         - pipeline/core/numerics.py
         - pipeline/train.py
         - zpolicy/__init__.py
@@ -1310,7 +1310,7 @@ stages:
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/figures.py
+        - pipeline/reporting/figures.py
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py

@@ -13,7 +13,7 @@ sweep directory (``multirun.yaml`` and every job's ``.hydra/``, ``summary.json``
   value of the other swept key, and the number of collapsed runs.
 
 A run *collapsed* when an update left its noise-free evaluation reward at -horizon
-(``pipeline.metrics.collapsed``); ending below the imitation is its own column. ``same_as``
+(``pipeline.reporting.metrics.collapsed``); ending below the imitation is its own column. ``same_as``
 names the first job whose histories are bit-identical (e.g. ``alpha=0`` is the same
 estimator for every regulariser).
 

@@ -4,7 +4,7 @@ Reads from ``in_dir`` the imitation (``initial.json``), the LQR anchor (``anchor
 every learner's ``train/<learner>/history.npz``. Writes ``analysis.json`` (spectral radii,
 linear-stability prediction counts, long runs, margins, sensitivity, region of attraction)
 and ``analysis.npz`` (the spectral radius of every update of every run, the linearised
-plant, the region-of-attraction grids). See :mod:`pipeline.analysis`.
+plant, the region-of-attraction grids). See :mod:`pipeline.reporting.analysis`.
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ Reads from ``in_dir`` (``reports/``) the metrics, figures and the committed stud
 (``studies/<name>/study.json``); nothing is typed in except the paper's own numbers, which are quoted as such.
 The report holds nothing that changes between runs of the same commit (no wall times,
 dates or revisions: the provenance is ``dvc.lock``), so it reproduces byte for byte.
-The sections come from :mod:`pipeline.reporting`.
+The sections come from :mod:`pipeline.reporting.sections`.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import yaml
 
 from pipeline.core import app
 from pipeline.core.io import Folder
-from pipeline.reporting import configured, paper, studies
+from pipeline.reporting.sections import configured, paper, studies
 
 OUTPUTS = ("REPORT.md",)
 log = logging.getLogger(__name__)
@@ -26,7 +26,7 @@ PACKAGES = ("numpy", "scipy", "pandas", "matplotlib", "mujoco", "hydra-core", "o
 
 
 def build(inputs: Folder, params: dict) -> str:
-    """REPORT.md: the sections of :mod:`pipeline.reporting` in order, then the params and the versions."""
+    """REPORT.md: the sections of :mod:`pipeline.reporting.sections` in order, then the params and the versions."""
     cp, rb = inputs.metrics("cartpole"), inputs.metrics("robot")
     models = inputs.metrics("models")
     root, unreg = inputs.root, cp["unregularised"]

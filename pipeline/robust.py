@@ -5,7 +5,7 @@ The study of issue 22: each arm is a learner trained by ``pipeline.train`` (a sw
 every run's final policy is measured on every axis at once:
 
 - ``reward_final``: the noise-free evaluation from the training start after the last update
-  (mean with its 95% bootstrap interval, :func:`pipeline.stats.summary`);
+  (mean with its 95% bootstrap interval, :func:`pipeline.reporting.stats.summary`);
 - ``runs_all_66``: runs whose final policy succeeds from all starts of the generalisation grid;
 - ``roa_fraction``: the share of the region-of-attraction grid (``cartpole.analyse.roa``, 41 x 41)
   it succeeds from (the generalisation rule);
@@ -15,7 +15,7 @@ every run's final policy is measured on every axis at once:
 - ``destabilising_change``: the smallest change of its parameters that makes the linearised closed
   loop unstable (:func:`zpolicy.analysis.destabilising_change`; 0 for a policy already unstable);
 - ``trials_to_62``: trials until the evaluation first reaches -62 (the paper's best single run);
-- ``collapsed``: runs whose evaluation hit -H at some update (:func:`pipeline.metrics.collapsed`).
+- ``collapsed``: runs whose evaluation hit -H at some update (:func:`pipeline.reporting.metrics.collapsed`).
 
 The imitation, the LQR anchor and the best static gain are measured the same way where it applies.
 Writes ``<out>/robust/{study.json, table.md, table.csv, pareto.png}`` and
@@ -82,8 +82,8 @@ def measure_policies(exp, thetas: np.ndarray) -> dict:
 
 def measure_arm(exp, history: dict, summary: dict, seed: int = 0) -> dict:
     """Every measure of one arm, per run and summarised (see the module docstring)."""
-    from pipeline import efficiency, stats
-    from pipeline.metrics import collapsed
+    from pipeline.reporting import efficiency, stats
+    from pipeline.reporting.metrics import collapsed
 
     learner = summary["learner"]
     curves = np.asarray(history["eval_reward"], float)
@@ -140,7 +140,7 @@ def references(exp, data: Path, refs: Path) -> dict:
 
 def pareto_figure(arms: dict, refs: dict):
     """Return against region of attraction, marker area by the 5% perturbation failure share."""
-    from pipeline.figures import pyplot
+    from pipeline.reporting.figures import pyplot
 
     fig, ax = pyplot().subplots(figsize=(7.5, 5.0), layout="constrained")
 

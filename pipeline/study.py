@@ -51,7 +51,7 @@ def summarise(sweep_dir: Path, name: str, out_root: Path, reference_runs: Path |
     horizons = [j.summary["learner"]["horizon"] for j in jobs if j.summary]
     fig = study.figure(summary, jobs, int(horizons[0]) if horizons else 500)
     atomic_write(out / "figure.png", study.png_bytes(fig))
-    from pipeline.figures import close
+    from pipeline.reporting.figures import close
 
     close(fig)
     return out, summary
@@ -78,8 +78,8 @@ def beside(out: Path, summary: dict, jobs: list, reference_runs: Path, variants=
     a Fig. 3 companion (``fig3_companion.png``) and Mann-Whitney tests of the final rewards."""
     import numpy as np
 
-    from pipeline import stats
-    from pipeline.figures import close, pyplot
+    from pipeline.reporting import stats
+    from pipeline.reporting.figures import close, pyplot
 
     job = next(j for e, j in zip(summary["jobs"], jobs) if e["stats"] is not None)
     curves = {"best setting": np.asarray(job.history["eval_reward"], float)}

@@ -16,7 +16,7 @@ import logging
 
 import numpy as np
 
-from pipeline import metrics
+from pipeline.reporting import metrics
 from pipeline.core import app
 
 OUTPUTS = ("history.npz", "summary.json", "policies/")

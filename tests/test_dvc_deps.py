@@ -196,8 +196,9 @@ def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly
         (repo / new).parent.mkdir(parents=True, exist_ok=True)
         (repo / new).write_text('"""A module no stage imports."""\n')
     assert dvc_status(repo) == set(), "adding a module no stage imports made stages stale"
-    for changed in ("pipeline/stats.py", "pipeline/metrics.py", "zpolicy/plants/ball_interception/model.py",
-                    "zpolicy/plants/cartpole/cartpole.xml", "zpolicy/policy_file.py", "pipeline/figures.py"):
+    for changed in ("pipeline/reporting/stats.py", "pipeline/reporting/metrics.py",
+                    "zpolicy/plants/ball_interception/model.py", "zpolicy/plants/cartpole/cartpole.xml",
+                    "zpolicy/policy_file.py", "pipeline/reporting/figures.py"):
         path = repo / changed
         before = path.read_bytes()
         path.write_bytes(before + (b"\n<!-- changed -->\n" if changed.endswith(".xml") else b"\n# changed\n"))

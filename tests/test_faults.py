@@ -548,7 +548,7 @@ def _group_alive(pgid: int) -> bool:
 
 
 def test_a_run_without_a_single_step_is_counted():
-    from pipeline.metrics import learning_faults, runs_without_step
+    from pipeline.reporting.metrics import learning_faults, runs_without_step
 
     step_norm = np.array([[0.0, 0.0, 0.0], [0.0, 1e-300, 0.0], [0.2, 0.0, 0.1]])
     np.testing.assert_array_equal(runs_without_step(step_norm), [True, False, False])

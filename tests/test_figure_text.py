@@ -1,6 +1,6 @@
 """Every figure keeps its text (titles, labels, ticks, legends) inside its canvas (issue 23, item 5).
 
-Each figure of :mod:`pipeline.figures` (and the robust study's Pareto figure) is drawn from small
+Each figure of :mod:`pipeline.reporting.figures` (and the robust study's Pareto figure) is drawn from small
 arrays of the shapes the stages give it, at the size and dpi the stages save it, and every visible
 text artist's extent must lie within the figure.
 """
@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import figures
+from pipeline.reporting import figures
 from zpolicy.policy import ZPolicy
 
 DPI = 120

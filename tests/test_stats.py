@@ -1,4 +1,4 @@
-"""Oracle tests of pipeline.stats: the statistics every comparison in the report uses.
+"""Oracle tests of pipeline.reporting.stats: the statistics every comparison in the report uses.
 
 References: the normal-theory interval of a mean, the Wilson interval written out from its
 closed form, the exact Mann-Whitney null distribution of two completely separated samples
@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 from scipy import special, stats as sps
 
-from pipeline import efficiency, stats
+from pipeline.reporting import efficiency, stats
 
 FEW = 999  # bootstrap resamples: enough for stable intervals, small enough for a fast suite
 

@@ -1,4 +1,4 @@
-"""Run outcomes (`pipeline.metrics`), sweep presets and `pipeline.aggregate` on synthetic sweeps.
+"""Run outcomes (`pipeline.reporting.metrics`), sweep presets and `pipeline.aggregate` on synthetic sweeps.
 
 The sweep directories are built by hand in tmp_path (the layout the train stage writes), so
 every expected number follows from the hand-made rewards; the job numbering is checked
@@ -17,7 +17,7 @@ import yaml
 from hydra import compose, initialize_config_dir
 
 from pipeline.aggregate import aggregate, main
-from pipeline.metrics import below_start, collapsed, hit_floor
+from pipeline.reporting.metrics import below_start, collapsed, hit_floor
 from pipeline.sweeps.discover import expand_sweep, expected_jobs, load, stale_reason
 from pipeline.sweeps.tables import final_reward_pivot, job_table, short_name, swept_keys
 

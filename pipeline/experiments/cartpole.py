@@ -13,7 +13,7 @@ from typing import Any, Dict, List
 import numpy as np
 import pandas as pd
 
-from pipeline import metrics
+from pipeline.reporting import metrics
 from pipeline.core.config import Axis, ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy.demonstrators import pd_sample_controllers
@@ -99,7 +99,7 @@ class GeneraliseConfig:
 
 @dataclass
 class AnalyseConfig:
-    """The control analysis (stage ``analyse``, :mod:`pipeline.analysis`)."""
+    """The control analysis (stage ``analyse``, :mod:`pipeline.reporting.analysis`)."""
 
     long_horizon: int          # steps of the long runs of the final policies (from the start and the disturbance)
     disturbance: List[float]   # (x m, angle rad): the small start near the upright equilibrium of the long run
@@ -267,14 +267,14 @@ class CartPoleExperiment(Experiment):
 
     def analyse(self, inputs) -> tuple[dict, dict]:
         """analysis.json and analysis.npz: the control analysis of the imitation, the learners and the anchor."""
-        from pipeline.analysis import analyse
+        from pipeline.reporting.analysis import analyse
 
         histories = {v: inputs.npz(f"train/{v}/history.npz") for v in self.cfg.learners}
         return analyse(self, inputs.json("initial.json"), inputs.json("anchor.json"), histories)
 
     def render_analysis(self, inputs, out) -> dict:
         """The analysis figures and ``metrics/analysis.json``."""
-        from pipeline import figures  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+        from pipeline.reporting import figures  # imported by the stages that draw only (dvc.yaml deps)
         from zpolicy.policy import ZPolicy
 
         summary, arrays = inputs.json("analysis.json"), inputs.npz("analysis.npz")
@@ -309,7 +309,7 @@ class CartPoleExperiment(Experiment):
         return summary
 
     def render(self, inputs, out) -> dict:
-        from pipeline import figures, stats  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+        from pipeline.reporting import figures, stats  # imported by the stages that draw only (dvc.yaml deps)
 
         names = list(self.cfg.learners)
         hist = {v: inputs.npz(f"train/{v}/history.npz") for v in names}

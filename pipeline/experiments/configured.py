@@ -50,7 +50,7 @@ class ConfiguredExperiment(Experiment):
 
     def render(self, inputs, out) -> dict:
         """``figures/<name>_learning.png``: the first learner's returns per update (stage ``render``)."""
-        from pipeline import figures  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+        from pipeline.reporting import figures  # imported by the stages that draw only (dvc.yaml deps)
 
         name, learner = self.learner()
         h = inputs.npz(self.history_file(name))

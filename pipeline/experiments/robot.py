@@ -14,7 +14,7 @@ from typing import Any, Dict
 import numpy as np
 import pandas as pd
 
-from pipeline import metrics
+from pipeline.reporting import metrics
 from pipeline.core.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
 from pipeline.experiments.base import Experiment
 from zpolicy import streams
@@ -167,7 +167,7 @@ class RobotExperiment(Experiment):
         """Figures 4 (and its twin against time) and 5, ``plots/fig4.csv`` and ``fig5.csv``, and
         ``metrics/robot.json`` from the first learner (the paper's eNAC) and, as ``no_line_search``, the
         learner of that name (the KL step alone, the paper's stated trial budget) when configured."""
-        from pipeline import figures  # the reporting, imported by the stages that draw only (dvc.yaml deps)
+        from pipeline.reporting import figures  # imported by the stages that draw only (dvc.yaml deps)
 
         variant, learner = self.learner()
         ev = inputs.json(f"evaluate/{variant}/evaluate.json")

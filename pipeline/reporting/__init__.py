@@ -1,20 +1,13 @@
-"""The report's sections (stage ``report``, :mod:`pipeline.report` assembles them into ``REPORT.md``).
+"""What the results come to: measures, statistics, figures, and the report's sections.
 
-:mod:`~pipeline.reporting.paper`: the paper's two plants (the comparison table, statistics, references,
-clips, figures, control analysis); :mod:`~pipeline.reporting.configured`: every configured experiment
-(Gymnasium's score beside the published results, the control analysis, the clips), one row or clip per
-experiment of ``metrics/models.json``, so that a new plant appears without an edit here;
-:mod:`~pipeline.reporting.studies`: the committed studies. Every sentence is computed from a metrics
-file; nothing is typed in but the paper's and the published numbers, quoted as such.
+:mod:`~pipeline.reporting.metrics` (the outcomes of learning runs, defined once),
+:mod:`~pipeline.reporting.stats` (bootstrap intervals, Wilson, Mann-Whitney, curve bands),
+:mod:`~pipeline.reporting.efficiency` (learning speed from a curve), :mod:`~pipeline.reporting.analysis`
+(the cart-pole's control analysis: the learned filters as control structures, gathered and counted),
+:mod:`~pipeline.reporting.figures` (every figure, drawn from arrays) and :mod:`pipeline.reporting.sections`
+(the report's text, which stage ``report`` assembles).
+
+Nothing is imported here: the experiments import :mod:`~pipeline.reporting.metrics` in every stage, so this
+file is a dependency of nearly every stage in ``dvc.yaml``, and a change of one module reruns only the stages
+that import it.
 """
-
-from __future__ import annotations
-
-
-def fmt(x, digits=1) -> str:
-    if x is None:
-        return "n/a"
-    if isinstance(x, (int,)) and not isinstance(x, bool):
-        return str(x)
-    return f"{x:.{digits}f}"
-

@@ -3,11 +3,11 @@
 Per job (one setting, several learning runs) from its ``history.npz`` and ``summary.json``:
 
 - the final noise-free evaluation reward: mean with a 95% bootstrap interval, median and
-  interquartile mean (:func:`pipeline.stats.summary`);
-- collapsed runs (an update left the evaluation at -H, :func:`pipeline.metrics.collapsed`) as a
+  interquartile mean (:func:`pipeline.reporting.stats.summary`);
+- collapsed runs (an update left the evaluation at -H, :func:`pipeline.reporting.metrics.collapsed`) as a
   fraction with a Wilson interval;
 - sample efficiency: per run the trials needed to first reach ``threshold`` (-62, the paper's best
-  single run) and to stay within 10% of the run's final reward (:func:`pipeline.efficiency.efficiency`);
+  single run) and to stay within 10% of the run's final reward (:func:`pipeline.reporting.efficiency.efficiency`);
 - generalisation: every run's final policy from the 66 starts of ``generalise`` (the job's own
   composed config, ``.hydra/config.yaml``, rebuilds its experiment, so a degree study is tested
   with its own degree);
@@ -26,8 +26,8 @@ import numpy as np
 import pandas as pd
 from omegaconf import OmegaConf
 
-from pipeline import efficiency, stats
-from pipeline.metrics import THRESHOLD, collapsed
+from pipeline.reporting import efficiency, stats
+from pipeline.reporting.metrics import THRESHOLD, collapsed
 from pipeline.sweeps.discover import Job, overrides_dict
 from pipeline.sweeps.tables import short_name
 
@@ -215,7 +215,7 @@ def sentences(summary: dict) -> list[str]:
 def figure(summary: dict, jobs: list[Job], horizon: int):
     """Left: mean evaluation reward against trials with 95% bootstrap bands, one line per job. Right:
     each job's final reward, mean with its 95% interval, and its runs as dots."""
-    from pipeline.figures import pyplot
+    from pipeline.reporting.figures import pyplot
 
     plt = pyplot()
     fig, (left, right) = plt.subplots(1, 2, figsize=(13, 4.8), gridspec_kw={"width_ratios": [1.4, 1]})

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.reporting import fmt as _fmt
+from pipeline.reporting.sections import fmt as _fmt
 
 def _ci(st: dict, prefix: str, digits: int = 1) -> str:
     return (f"{st[prefix + '_mean']:.{digits}f} [{st[prefix + '_ci_low']:.{digits}f}, "
@@ -35,7 +35,7 @@ def statistics_section(cp: dict, rb: dict) -> list:
     out = ["Every learner's runs, from the final noise-free evaluation after the last update; trials count "
            "updates x trials per update (the evaluation episodes not included, as in the paper's 5800).", ""]
     out += rows + [""]
-    from pipeline.metrics import PAPER_TRIALS
+    from pipeline.reporting.metrics import PAPER_TRIALS
 
     out += [f"For comparison: the paper's learner used {PAPER_TRIALS['paper']} trials (29 x 200) and Riedmiller "
             f"et al. {PAPER_TRIALS['riedmiller']}.", ""]
@@ -80,7 +80,7 @@ def references_section(ref: dict) -> list:
 
 
 def _range(summary: dict, digits: int = 3) -> str:
-    """'median m (min a to max b)' of a _summary dict from pipeline.analysis."""
+    """'median m (min a to max b)' of a _summary dict from pipeline.reporting.analysis."""
     if summary.get("median") is None:
         return "n/a (no finite value)"
     return (f"median {summary['median']:.{digits}g} (min {summary['min']:.{digits}g}, max {summary['max']:.{digits}g}, "

@@ -9,10 +9,10 @@ that does not exist is ``None`` (each docstring says when). The numerical work i
 Every function that resamples takes ``seed: int = 0`` and draws from
 ``np.random.default_rng(seed)`` only, so the same inputs and seed give identical numbers.
 
-Learning curves follow :mod:`pipeline.metrics`: a curve holds one run's evaluation reward
+Learning curves follow :mod:`pipeline.reporting.metrics`: a curve holds one run's evaluation reward
 per round ``k = 0..U``, round ``k`` measured after ``k`` updates, so column 0 is the start.
 What a curve says about learning speed (trials to a threshold, to settle) is
-:mod:`pipeline.efficiency`.
+:mod:`pipeline.reporting.efficiency`.
 
 One module of about 480 lines on purpose: its job is one (the statistics of the comparisons, each
 convention fixed once), and half of it is the docstrings that state those conventions.

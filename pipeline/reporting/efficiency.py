@@ -1,8 +1,8 @@
 """How fast a run learns, from its learning curve: trials to a threshold, trials to settle.
 
 A curve holds one run's evaluation reward per round ``k = 0..U`` (round ``k`` after ``k``
-updates, column 0 the start; :mod:`pipeline.metrics`); the statistics over runs are
-:mod:`pipeline.stats`'.
+updates, column 0 the start; :mod:`pipeline.reporting.metrics`); the statistics over runs are
+:mod:`pipeline.reporting.stats`'.
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from pipeline.stats import _finite_array, _positive_int
+from pipeline.reporting.stats import _finite_array, _positive_int
 
 __all__ = ["trials_to_reach", "trials_to_settle", "efficiency"]
 

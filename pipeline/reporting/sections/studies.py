@@ -19,7 +19,7 @@ def best_section(root) -> list:
     path = root / "best" / "study.json"
     if not path.exists():
         return ["Not run yet (`make studies` picks the best setting and reruns it at 20 runs).", ""]
-    from pipeline.stats import format_ci
+    from pipeline.reporting.stats import format_ci
 
     summary = json.loads(path.read_text())
     entry = next(e for e in summary["jobs"] if e["stats"] is not None)
@@ -56,7 +56,7 @@ def robust_section(root, unregularised: dict) -> list:
     if not path.exists():
         return ["Not run yet (`make robust`).", ""]
     from pipeline.robust import GOALS, sentences
-    from pipeline.stats import wilson
+    from pipeline.reporting.stats import wilson
 
     study = json.loads(path.read_text())
     runs = unregularised["runs"]

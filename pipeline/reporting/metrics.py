@@ -168,7 +168,7 @@ PAPER_TRIALS = {"paper": 5800, "riedmiller": 5050}  # trials the paper and Riedm
 
 def summary_metrics(prefix: str, values) -> dict:
     """``<prefix>_mean``, ``_ci_low``, ``_ci_high`` (95% bootstrap), ``_median``, ``_iqm`` of values."""
-    from pipeline.stats import summary
+    from pipeline.reporting.stats import summary
 
     s = summary(values)
     return {f"{prefix}_{k}": s[k] for k in ("mean", "ci_low", "ci_high", "median", "iqm")}
@@ -182,8 +182,8 @@ def learner_statistics(eval_reward, horizon: int, trials_per_update: int) -> dic
     over the runs that reach it; ``runs_reaching_threshold`` says how many, and the three keys are
     absent when none does) and to stay within 10% of the final reward.
     """
-    from pipeline.efficiency import efficiency
-    from pipeline.stats import wilson
+    from pipeline.reporting.efficiency import efficiency
+    from pipeline.reporting.stats import wilson
 
     ev = _as_runs_by_updates(eval_reward)
     n_collapsed = int(collapsed(ev, horizon).sum())
@@ -201,7 +201,7 @@ def learner_statistics(eval_reward, horizon: int, trials_per_update: int) -> dic
 
 def comparison(a, b) -> dict:
     """Mann-Whitney U test of final rewards a against b: U, two-sided p, P(a > b) and rank-biserial r."""
-    from pipeline.stats import mann_whitney
+    from pipeline.reporting.stats import mann_whitney
 
     m = mann_whitney(a, b)
     return {k: m[k] for k in ("u", "p_value", "effect_size", "rank_biserial", "n_a", "n_b")}

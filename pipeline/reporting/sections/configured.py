@@ -3,7 +3,7 @@ control analysis, the clips; one row (or clip) per experiment, read from the met
 
 from __future__ import annotations
 
-from pipeline.reporting import fmt as _fmt
+from pipeline.reporting.sections import fmt as _fmt
 
 # Published deep-RL results on the same tasks, quoted (never computed here): Tianshou's MuJoCo benchmark,
 # examples/mujoco/README.md of github.com/thu-ml/tianshou, returns within 1M environment steps on the -v2 tasks.
