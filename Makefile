@@ -36,15 +36,15 @@ lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, th
 	$(BIN)/mypy
 
 repro: setup  ## regenerate every figure and metric (the full pipeline), then print the stage wall times
-	$(BIN)/python -m pipeline.compose --check
+	$(BIN)/python -m pipeline.tools.compose --check
 	$(BIN)/dvc repro
-	@$(BIN)/python -m pipeline.timings logs/timings
+	@$(BIN)/python -m pipeline.tools.timings logs/timings
 
 timings: setup  ## wall time of each stage of the last `dvc repro` (logs/timings/)
-	@$(BIN)/python -m pipeline.timings logs/timings
+	@$(BIN)/python -m pipeline.tools.timings logs/timings
 
 params: setup  ## recompose params.yaml from conf/
-	$(BIN)/python -m pipeline.compose
+	$(BIN)/python -m pipeline.tools.compose
 
 smoke: setup  ## rerun the smoke pipeline in a temporary copy and rewrite reports/smoke/ (commit it)
 	$(BIN)/python ci/smoke.py update
@@ -58,7 +58,7 @@ diff: setup  ## params, metrics and figures of BASE=<rev> against HEAD=<rev> (de
 	$(BIN)/python ci/diff.py --base '$(BASE)' $(if $(strip $(HEAD)),--head '$(HEAD)')
 
 bench: setup  ## training loop vs bare MuJoCo stepping: interleaved CPU-time ratio and growth table (< 2 min)
-	$(BIN)/python -m pipeline.bench
+	$(BIN)/python -m pipeline.tools.bench
 
 clean:
 	rm -rf $(VENV) $(VENV)-tools outputs multirun logs site
@@ -70,15 +70,15 @@ studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `
 	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
 	    || failed="$$failed $$s"; \
 	done; \
-	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES); \
+	$(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies $(STUDIES); \
 	[ $$? -le 3 ] || exit 1; \
 	echo "== the best setting at the paper's full size (20 runs x 200 updates)"; \
-	best=$$($(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies $(STUDIES) --pick-best) \
+	best=$$($(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies $(STUDIES) --pick-best) \
 	  || exit 1; \
 	$(BIN)/python -m pipeline.train -m $$best cartpole.train.runs=20 hydra.sweep.dir=multirun/studies/best \
 	  workers=2 progress=false resume=true || failed="$$failed best"; \
 	$(BIN)/dvc repro train@cartpole-reg train@cartpole-unreg || exit 1; \
-	$(BIN)/python -m pipeline.study multirun/studies --out reports/studies --studies best --beside data/cartpole/train; \
+	$(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies best --beside data/cartpole/train; \
 	[ $$? -le 3 ] || exit 1; \
 	if [ -n "$$failed" ]; then echo "studies with a failed job (see their tables):$$failed"; exit 1; fi
 	$(MAKE) robust
@@ -90,7 +90,7 @@ robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 30 mi
 	  hydra.sweep.dir=multirun/robust/best workers=2 progress=false resume=true
 	$(BIN)/python -m pipeline.train -m +arm=robust-certify_alpha0 variant=reg cartpole.train.runs=20 \
 	  hydra.sweep.dir=multirun/robust/certify_alpha0 workers=2 progress=false resume=true
-	$(BIN)/python -m pipeline.robust --data data/cartpole --references reports/metrics/references.json \
+	$(BIN)/python -m pipeline.tools.robust --data data/cartpole --references reports/metrics/references.json \
 	  --out reports/studies --metrics reports/metrics --arm paper=data/cartpole/train/reg \
 	  --arm certify=multirun/robust/arms/0 --arm certify_alpha0=multirun/robust/arms/1 \
 	  --arm starts=multirun/robust/arms/2 --arm perturb=multirun/robust/arms/3 \

@@ -803,12 +803,12 @@ stages:
       - pipeline/reporting/sections/configured.py
       - pipeline/reporting/sections/paper.py
       - pipeline/reporting/sections/studies.py
-      - pipeline/robust.py
+      - pipeline/tools/robust.py
       - pipeline/reporting/stats.py
-      - pipeline/sweeps/__init__.py
-      - pipeline/sweeps/discover.py
-      - pipeline/sweeps/study.py
-      - pipeline/sweeps/tables.py
+      - pipeline/tools/sweeps/__init__.py
+      - pipeline/tools/sweeps/discover.py
+      - pipeline/tools/sweeps/study.py
+      - pipeline/tools/sweeps/tables.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py

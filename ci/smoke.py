@@ -5,7 +5,7 @@
   copy the working tree (``git ls-files --cached --others --exclude-standard``; in CI that is the
   checked-out commit) to a temporary directory, commit there a *baseline* whose ``params.yaml``
   and ``reports/metrics/*.json`` are the committed smoke results ``reports/smoke/params.yaml`` and
-  ``reports/smoke/metrics/*.json``, run ``python -m pipeline.compose profile=smoke`` and
+  ``reports/smoke/metrics/*.json``, run ``python -m pipeline.tools.compose profile=smoke`` and
   ``dvc repro`` from nothing, then write ``dvc params diff`` and ``dvc metrics diff`` of the run
   against that baseline to DIR (default ``reports/diff/ci``, git-ignored): ``smoke.md`` (the
   markdown, also printed), ``params.json``, ``metrics.json``, ``verdict.md`` and ``repro.log``.
@@ -160,7 +160,7 @@ def run_smoke(repo: Path, log: Path) -> float:
     """compose profile=smoke + dvc repro in ``repo``; returns wall seconds. Raises on failure."""
     start = time.perf_counter()
     with open(log, "w") as fh:
-        for cmd in ([sys.executable, "-m", "pipeline.compose", "profile=smoke"], [str(BIN / "dvc"), "repro"]):
+        for cmd in ([sys.executable, "-m", "pipeline.tools.compose", "profile=smoke"], [str(BIN / "dvc"), "repro"]):
             fh.write(f"$ {' '.join(cmd)}\n")
             fh.flush()
             res = subprocess.run(cmd, cwd=repo, env=_env(repo), stdout=fh, stderr=subprocess.STDOUT, text=True)
@@ -297,7 +297,7 @@ def smoke_run(keep: bool):
     try:
         copy_worktree(repo)
         notes = prepare(repo)
-        print(f"smoke: running `python -m pipeline.compose profile=smoke && dvc repro` in {repo}", flush=True)
+        print(f"smoke: running `python -m pipeline.tools.compose profile=smoke && dvc repro` in {repo}", flush=True)
         seconds = run_smoke(repo, log)
         print(f"smoke: pipeline reproduced in {seconds:.0f} s", flush=True)
         yield repo, notes, seconds, log

@@ -1,4 +1,4 @@
-# Root of the composition. `python -m pipeline.compose` writes it to params.yaml,
+# Root of the composition. `python -m pipeline.tools.compose` writes it to params.yaml,
 # which DVC tracks; `dvc exp run -S key=value` composes it with DVC's Hydra mode.
 # Every key is documented in docs/configuration.md (generated from the schemas and these comments).
 defaults:

@@ -13,7 +13,7 @@ from conftest import ROOT, run_python
 
 def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     """A stage's Hydra run directory under ``tmp_path`` (play is no Hydra app)."""
-    hydra = args[1].startswith("pipeline.") and args[1] != "pipeline.play"
+    hydra = args[1].startswith("pipeline.") and args[1] != "pipeline.tools.play"
     return run_python([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args, timeout=timeout)
 
 
@@ -42,7 +42,7 @@ def one_line_error(res, words) -> str:
     ("inverted_pendulum.media.view.distance=0", ["inverted_pendulum.media.view.distance", "> 0"]),
     # a params.yaml whose model_file is not the file plant.model names (dvc.yaml's deps would track another file)
     ("configured.inverted_pendulum.model_file=old.xml", ["configured.inverted_pendulum.model_file", "'old.xml'",
-                                                         "inverted_pendulum.xml", "python -m pipeline.compose"]),
+                                                         "inverted_pendulum.xml", "python -m pipeline.tools.compose"]),
 ])
 @pytest.mark.slow
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
@@ -94,7 +94,7 @@ def test_play_falls_back_to_the_free_camera(tmp_path):
     # camera "track"
     policy = ROOT / "reports/policies/inverted_pendulum.json"
     gif = tmp_path / "clip.gif"
-    res = run(["-m", "pipeline.play", "--policy", str(policy), "--horizon", "20", "--video", str(gif)], tmp_path)
+    res = run(["-m", "pipeline.tools.play", "--policy", str(policy), "--horizon", "20", "--video", str(gif)], tmp_path)
     assert res.returncode == 0, res.stderr
     assert "inverted_pendulum" in res.stdout and "ran to the horizon" in res.stdout
     assert gif.stat().st_size > 0
@@ -159,7 +159,7 @@ def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules()
 def test_a_stale_derived_entry_is_one_line(mapping, stage, tmp_path):
     res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", f"{mapping}={{}}",
                f"out_dir={tmp_path / 'out'}"], tmp_path)
-    one_line_error(res, [f"{mapping}.inverted_pendulum is None", "python -m pipeline.compose", stage])
+    one_line_error(res, [f"{mapping}.inverted_pendulum is None", "python -m pipeline.tools.compose", stage])
 
 
 @pytest.mark.parametrize("override, words", [
@@ -180,7 +180,7 @@ def test_a_bad_references_key_is_one_line_naming_it(override, words, tmp_path):
     ("modules.cartpole.plant=no_such_plant", ["modules.cartpole must be the registry entry", "no_such_plant"]),
     ("+modules.inverted_pendulum={kind: module, plant: cartpole}",
      ["modules.inverted_pendulum", "not an experiment with a module"]),
-    ("trained={}", ["trained is {}", "cartpole-reg", "python -m pipeline.compose"]),
+    ("trained={}", ["trained is {}", "cartpole-reg", "python -m pipeline.tools.compose"]),
     ("evaluated={}", ["evaluated is {}", "robot-enac", "evaluate section"]),
 ])
 @pytest.mark.slow

@@ -7,7 +7,7 @@ covers it; a block of any other kind fails here:
 - ``bash`` / ``sh``: every command is valid (a ``make`` target of the Makefile, a ``.venv/bin``
   command that ``tests/test_readme_commands.py`` checks and partly runs, a ``dvc`` subcommand that
   exists with ``-S`` keys of ``params.yaml``; config groups and options that exist in ``conf/``; the
-  overrides of a training sweep or a ``dvc exp run`` compose, ``python -m pipeline.compose`` dry);
+  overrides of a training sweep or a ``dvc exp run`` compose, ``python -m pipeline.tools.compose`` dry);
 - ``console``: ``$`` lines that ``tests/test_readme_commands.py`` runs, comparing their output;
 - ``yaml``: the file that the text names just before the block, character for character;
 - ``text``: the output of ``examples/own_plant.py`` (``tests/test_library_example.py``) or the data
@@ -198,7 +198,7 @@ def test_shell_overrides_compose(tmp_path):
                 runs.append((block_id(block), cmd, overrides))
     assert len(runs) >= 2, runs
     for number, (where, cmd, overrides) in enumerate(runs):
-        res = subprocess.run([sys.executable, "-m", "pipeline.compose", *overrides, "--output",
+        res = subprocess.run([sys.executable, "-m", "pipeline.tools.compose", *overrides, "--output",
                               str(tmp_path / f"{number}.yaml")], cwd=ROOT, capture_output=True, text=True, timeout=300)
         assert res.returncode == 0, f"{where}: `{cmd}`: the overrides {overrides} do not compose:\n{res.stderr[-2000:]}"
 

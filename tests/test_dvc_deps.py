@@ -79,7 +79,7 @@ def probed(tmp_path_factory):
     base = tmp_path_factory.mktemp("deps")
     repo = copy_worktree(base / "repo")
     ci_smoke.prepare(repo)  # as ci/smoke.py prepares its copy: no dvc.lock, no generated outputs, one commit
-    _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
+    _run([PY, "-m", "pipeline.tools.compose", "profile=smoke"], repo)
     probe_dir = base / "probe"
     probe_dir.mkdir()
     start = time.perf_counter()
@@ -192,7 +192,7 @@ def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly
     repo, records, stages = probed
     assert dvc_status(repo) == set(), "the smoke run left a stale stage"
     for new in ("zpolicy/plants/new_plant/__init__.py", "zpolicy/new_module.py", "pipeline/experiments/newexp.py",
-                "pipeline/new_tool.py"):
+                "pipeline/tools/new_tool.py"):
         (repo / new).parent.mkdir(parents=True, exist_ok=True)
         (repo / new).write_text('"""A module no stage imports."""\n')
     assert dvc_status(repo) == set(), "adding a module no stage imports made stages stale"
@@ -228,7 +228,7 @@ def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stage
     smoke = (repo / "conf/profile/smoke.yaml").read_text()
     block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
     (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
-    _run([PY, "-m", "pipeline.compose", "profile=smoke"], repo)
+    _run([PY, "-m", "pipeline.tools.compose", "profile=smoke"], repo)
     new = {f"{g}@pendulum_copy"
            for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "generalise_model",
                          "references_model", "score",

@@ -408,7 +408,7 @@ def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stag
 
 
 def test_compose_names_the_group_as_typed_with_its_options():
-    from pipeline.compose import compose
+    from pipeline.tools.compose import compose
     from pipeline.core.config import ConfigError
 
     with pytest.raises(ConfigError, match=(r"^experiment@cartpole: no option 'nope'; options: cartpole, "
@@ -598,7 +598,7 @@ def test_play_refuses_a_cart_pole_start_outside_the_failure_limits_in_one_line(t
     controller = experiments.get("cartpole")(sections["cartpole"], config.seed).controller
     policy = tmp_path / "initial.json"  # what play checks of an imitation: its degrees and theta's size
     policy.write_text(json.dumps({"theta": [0.0] * controller.n_params, "degrees": list(controller.degrees)}))
-    res = run(["-m", "pipeline.play", f"policy={policy}", f"start={start}"], timeout=120)
+    res = run(["-m", "pipeline.tools.play", f"policy={policy}", f"start={start}"], timeout=120)
     assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(f"error: --start {start.strip('[]')}: starts: row 0"), res.stderr

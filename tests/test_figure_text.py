@@ -40,7 +40,7 @@ def _curves():
 
 
 def _pareto():
-    from pipeline.robust import pareto_figure
+    from pipeline.tools.robust import pareto_figure
 
     s = {"reward_final_mean": -52.0, "reward_final_ci": [-54.0, -50.0], "roa_fraction_median": 0.5,
          "perturbation_5pct_failure_median": 0.4, "runs": 20}

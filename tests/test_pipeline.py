@@ -30,7 +30,7 @@ from hydra import compose, initialize_config_dir
 
 from pipeline import experiments
 from pipeline.core.app import CONF, expand_shorthand
-from pipeline.compose import compose as compose_params
+from pipeline.tools.compose import compose as compose_params
 from pipeline.core.config import ConfigError
 from pipeline.experiments.base import Experiment
 from pipeline.core.io import Folder, npz_bytes
@@ -70,7 +70,7 @@ def files_under(folder: Path) -> list:
 
 def test_params_yaml_is_the_composition_of_conf():
     committed = (ROOT / "params.yaml").read_text()
-    assert committed == compose_params(), "params.yaml is stale: run `python -m pipeline.compose`"
+    assert committed == compose_params(), "params.yaml is stale: run `python -m pipeline.tools.compose`"
 
 
 @pytest.mark.slow
@@ -95,7 +95,7 @@ def test_dvcs_hydra_mode_composes_conf_as_the_pipeline_does(tmp_path):
 
 @pytest.mark.slow
 def test_compose_validate_accepts_params_yaml():
-    res = run(["-m", "pipeline.compose", "--validate"])
+    res = run(["-m", "pipeline.tools.compose", "--validate"])
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().endswith("params.yaml: valid"), res.stdout
     assert res.stderr.strip() == ""
@@ -217,7 +217,7 @@ def broken_params_runs(tmp_path_factory):
         folder = root / name / how
         path = broken_params(folder, key, value)
         if how == "validate":
-            return (name, how), (run(["-m", "pipeline.compose", "--validate", str(path)]), None)
+            return (name, how), (run(["-m", "pipeline.tools.compose", "--validate", str(path)]), None)
         out = folder / "out"
         return (name, how), (run(["-m", "pipeline.train", "--config-dir", str(folder), "--config-name", "params",
                                   f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null",

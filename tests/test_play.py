@@ -1,9 +1,9 @@
-"""Watching a controller: rendered frames, deterministic GIFs, unchanged physics and ``pipeline.play``.
+"""Watching a controller: rendered frames, deterministic GIFs, unchanged physics and ``pipeline.tools.play``.
 
 Oracles: the pixel where MuJoCo's camera pose projects the cart (pole, floor) has that geom's
 colour; two renders give the same frames and GIF bytes; the plants' models simulate bit for bit
 like the same models stripped of their scenery (lights, cameras, visual settings, non-colliding
-world geoms); ``pipeline.play`` prints the return :func:`zpolicy.rollout.evaluate` gives for the
+world geoms); ``pipeline.tools.play`` prints the return :func:`zpolicy.rollout.evaluate` gives for the
 same theta, start and horizon, and for a history the return the training recorded.
 """
 
@@ -21,7 +21,8 @@ from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 from PIL import Image
 
-from pipeline import experiments, play
+from pipeline import experiments
+from pipeline.tools import play
 from pipeline.core.app import CONF, load
 from pipeline.core.io import json_bytes, npz_bytes
 from zpolicy import policy_file

@@ -104,12 +104,12 @@ def test_the_readme_commands_are_found():
     """The extraction sees the pages' commands (so the tests below check them, not an empty list)."""
     cmds = [c["cmd"] for c in COMMANDS]
     for expected in (".venv/bin/dvc repro fig3", ".venv/bin/dvc repro",
-                     ".venv/bin/python -m pipeline.compose profile=smoke",
-                     ".venv/bin/python -m pipeline.compose --validate",
+                     ".venv/bin/python -m pipeline.tools.compose profile=smoke",
+                     ".venv/bin/python -m pipeline.tools.compose --validate",
                      ".venv/bin/python -m pipeline.train learner.alpha=abc",
-                     ".venv/bin/python -m pipeline.aggregate multirun/studies/regulariser --name regulariser "
+                     ".venv/bin/python -m pipeline.tools.aggregate multirun/studies/regulariser --name regulariser "
                      "--out outputs/sweeps",
-                     ".venv/bin/python -m pipeline.study multirun/studies --out reports/studies --studies sigma"):
+                     ".venv/bin/python -m pipeline.tools.study multirun/studies --out reports/studies --studies sigma"):
         assert expected in cmds, f"{expected!r} not found among the pages' commands: {cmds}"
     # every `.venv/bin/...` the pages mention is one of them
     mentioned = set(VENV_COMMAND.findall(pages_text()))
@@ -142,10 +142,11 @@ def test_config_error_examples_print_what_the_readme_shows():
 def test_cheap_commands_run():
     """``compose --validate`` runs as written; the stages the pages run by hand answer ``--help``."""
     modules = sorted({shlex.split(c["cmd"])[2] for c in COMMANDS if " -m pipeline." in c["cmd"]})
-    assert {"pipeline.compose", "pipeline.train", "pipeline.render", "pipeline.aggregate"} <= set(modules)
+    assert {"pipeline.tools.compose", "pipeline.train", "pipeline.render", "pipeline.tools.aggregate"} <= set(modules)
     # pipeline.train runs in the error examples above; every other module answers --help
-    cmds = [".venv/bin/python -m pipeline.compose --validate"]
-    cmds += [f".venv/bin/python -m {m} --help" for m in modules if m not in ("pipeline.compose", "pipeline.train")]
+    cmds = [".venv/bin/python -m pipeline.tools.compose --validate"]
+    cmds += [f".venv/bin/python -m {m} --help" for m in modules
+             if m not in ("pipeline.tools.compose", "pipeline.train")]
     for cmd, res in run_all(cmds).items():
         assert res.returncode == 0, f"{cmd}: exit {res.returncode}\n{res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, f"{cmd}:\n{res.stderr[-2000:]}"
@@ -170,7 +171,7 @@ def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
     whose inputs do not exist yet.)
     """
     repo = copy_of_the_repository(tmp_path / "repo")
-    compose = run(".venv/bin/python -m pipeline.compose profile=smoke", cwd=repo)
+    compose = run(".venv/bin/python -m pipeline.tools.compose profile=smoke", cwd=repo)
     assert compose.returncode == 0, compose.stderr[-2000:]
 
     listing = run(".venv/bin/python -c 'from dvc.repo import Repo\n"

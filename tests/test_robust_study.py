@@ -1,4 +1,4 @@
-"""pipeline.robust (make robust): its findings are computed from the numbers, and bad arms are one line."""
+"""pipeline.tools.robust (make robust): its findings are computed from the numbers, and bad arms are one line."""
 
 import subprocess
 import sys
@@ -6,7 +6,7 @@ import sys
 import pytest
 
 from pipeline.core.app import ROOT
-from pipeline.robust import GOALS, markdown, sentences
+from pipeline.tools.robust import GOALS, markdown, sentences
 
 
 def _arm(mean, all66, roa, fail, trials, collapsed, runs=10):
@@ -37,7 +37,7 @@ def test_sentences_count_the_axes_an_arm_beats_the_paper_on():
     (["--arm", "x=no/such/dir"], "no/such/dir holds no history.npz and summary.json"),
 ])
 def test_a_bad_arm_is_one_line(args, message, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "pipeline.robust", *args, "--out", str(tmp_path / "out"),
+    res = subprocess.run([sys.executable, "-m", "pipeline.tools.robust", *args, "--out", str(tmp_path / "out"),
                           "--metrics", str(tmp_path / "m"), "--data", str(ROOT / "data" / "cartpole"),
                           "--references", str(tmp_path / "references.json")],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
@@ -47,7 +47,7 @@ def test_a_bad_arm_is_one_line(args, message, tmp_path):
 
 
 def test_the_goal_sentence_gives_the_distance_to_each_missed_goal():
-    from pipeline.robust import goal_sentence
+    from pipeline.tools.robust import goal_sentence
 
     s = _arm(-60.0, 20, 0.95, 0.04, 1200, 0, runs=20)["summary"]
     text = goal_sentence(s)

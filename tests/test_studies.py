@@ -11,7 +11,7 @@ import pytest
 from hydra import compose, initialize_config_dir
 
 from pipeline.core.app import CONF, load
-from pipeline.sweeps.study import family, rank_key
+from pipeline.tools.sweeps.study import family, rank_key
 from conftest import run_python
 
 TINY = ["progress=false", "workers=1", "cartpole.train.runs=1", "cartpole.learners.reg.updates=2",
@@ -61,7 +61,7 @@ def test_a_two_value_one_run_study_runs_end_to_end_and_keeps_a_crashed_job(tmp_p
     multirun = (sweep / "multirun.yaml").read_text()
     (sweep / "multirun.yaml").write_text(multirun.replace("cartpole.policy.sigma=1,2", "cartpole.policy.sigma=1,2,4"))
     out = tmp_path / "reports"
-    result = run(["-m", "pipeline.study", str(tmp_path / "studies"), "--out", str(out)])
+    result = run(["-m", "pipeline.tools.study", str(tmp_path / "studies"), "--out", str(out)])
     assert result.returncode == 3, result.stderr  # a job not ok: everything written, exit 3
     summary = json.loads((out / "sigma" / "study.json").read_text())
     labels = [(e["label"], e["status"]) for e in summary["jobs"]]

@@ -1,4 +1,4 @@
-"""Run outcomes (`pipeline.reporting.metrics`), sweep presets and `pipeline.aggregate` on synthetic sweeps.
+"""Run outcomes (`pipeline.reporting.metrics`), sweep presets and `pipeline.tools.aggregate` on synthetic sweeps.
 
 The sweep directories are built by hand in tmp_path (the layout the train stage writes), so
 every expected number follows from the hand-made rewards; the job numbering is checked
@@ -16,10 +16,10 @@ import pytest
 import yaml
 from hydra import compose, initialize_config_dir
 
-from pipeline.aggregate import aggregate, main
+from pipeline.tools.aggregate import aggregate, main
 from pipeline.reporting.metrics import below_start, collapsed, hit_floor
-from pipeline.sweeps.discover import expand_sweep, expected_jobs, load, stale_reason
-from pipeline.sweeps.tables import final_reward_pivot, job_table, short_name, swept_keys
+from pipeline.tools.sweeps.discover import expand_sweep, expected_jobs, load, stale_reason
+from pipeline.tools.sweeps.tables import final_reward_pivot, job_table, short_name, swept_keys
 
 from conftest import PY, ROOT
 
@@ -277,7 +277,7 @@ def test_missing_and_extra_jobs_are_listed_never_dropped(sweep, tmp_path):
     write_job(sweep / "7", 7, ["cartpole.learners.reg.alpha=1"], _summary("paper", 1.0, REWARDS[1]), None)
     shutil.copytree(sweep / "2", sweep / "2-again")  # a second directory claiming job 2
     out = tmp_path / "out"
-    res = subprocess.run([PY, "-m", "pipeline.aggregate", str(sweep), "--name", "broken", "--out", str(out)],
+    res = subprocess.run([PY, "-m", "pipeline.tools.aggregate", str(sweep), "--name", "broken", "--out", str(out)],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=_env())
     assert res.returncode == 0, res.stderr
     assert "job 0: missing: no job directory" in res.stderr

@@ -6,7 +6,7 @@ imports the pipeline: without this module the composition ended in ``Unsupported
 DVC puts ``hydra.plugins_path`` (``.dvc/config``: ``.dvc``) on ``sys.path`` while Hydra discovers its
 plugins, and Hydra imports every module of the ``hydra_plugins`` namespace package: importing
 :mod:`pipeline.core.composition` registers the resolvers. The pipeline's own compositions register them
-themselves (``python -m pipeline.compose``, every stage).
+themselves (``python -m pipeline.tools.compose``, every stage).
 """
 
 import sys

@@ -1,7 +1,7 @@
 # @package _global_
 # Study `regulariser` (`make studies`; reports/studies/regulariser/): Regulariser kind x strength. alpha = 0 is the unregularised minimum-norm solution for every kind
 # and `pinv` ignores alpha; with 29 trials for 38 parameters det F = 0, so `paper` is `fixed`
-# (alpha) at every alpha. `pipeline.aggregate` marks bit-identical jobs in its `same_as` column.
+# (alpha) at every alpha. `pipeline.tools.aggregate` marks bit-identical jobs in its `same_as` column.
 # 20 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
 #   python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false

@@ -150,7 +150,7 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
     With ``only_run_experiment``, only the section of ``exp`` is typed (and only its module
     imported): what a stage of one experiment runs on, so that its import closure, and so its
     ``dvc.yaml`` deps, hold no other experiment's code. The others are checked by
-    ``python -m pipeline.compose --check`` (``make repro``) and by every hand run.
+    ``python -m pipeline.tools.compose --check`` (``make repro``) and by every hand run.
     """
     root = plain(cfg)
     if not isinstance(root, dict):
@@ -191,7 +191,7 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
             if entry["model_file"] != expected:
                 raise ConfigError(f"configured.{n}.model_file is {entry['model_file']!r}, but {n}.plant.model "
                                   f"({model}) is the file {expected}: recompose params.yaml "
-                                  "(python -m pipeline.compose), so that dvc.yaml's deps name the file the plant "
+                                  "(python -m pipeline.tools.compose), so that dvc.yaml's deps name the file the plant "
                                   "reads")
     own = [n for n in names if not experiments.is_configured(n)]
     for n in own:
@@ -217,7 +217,7 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
         if got != want:
             raise ConfigError(f"{mapping} is {dict(getattr(run, mapping))!r}, but the learners of the experiments "
                               f"{'with an ' + step + ' section ' if step else ''}are {sorted(want)}: recompose "
-                              "params.yaml (python -m pipeline.compose), so that dvc.yaml's stage "
+                              "params.yaml (python -m pipeline.tools.compose), so that dvc.yaml's stage "
                               f"{'train' if step is None else step} runs exactly them")
     for mapping, step, stage in OPTIONAL_STEPS:  # dvc.yaml's <stage> runs over <mapping>: n iff n configures <step>
         listed = getattr(run, mapping)
@@ -228,7 +228,7 @@ def load(cfg, only_run_experiment: bool = False, no_experiment: bool = False,
                 if listed.get(n) != want:
                     raise ConfigError(f"{mapping}.{n} is {listed.get(n)!r}, but {n}.{step} is "
                                       f"{'set' if want else 'null'}: recompose params.yaml (python -m "
-                                      f"pipeline.compose), so that dvc.yaml's stage {stage} runs exactly the "
+                                      f"pipeline.tools.compose), so that dvc.yaml's stage {stage} runs exactly the "
                                       "experiments that configure it")
         for n in listed:
             if n not in configured:

@@ -239,7 +239,7 @@ class Experiment:
         return np.asarray(record.theta, dtype=float)
 
     def episode_outcome(self, episode) -> dict:
-        """What the first trial of ``episode`` came to, for people (``pipeline.play``).
+        """What the first trial of ``episode`` came to, for people (``pipeline.tools.play``).
 
         ``episode``: :func:`zpolicy.rollout.evaluate` with ``record_state=True``. Returns ``return``,
         ``outcome`` (here "failed" or "ran to the horizon") and ``steps`` (control steps taken);

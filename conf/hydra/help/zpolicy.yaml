@@ -27,6 +27,6 @@ template: |
   == Sweeps (Hydra multirun) ==
     python -m pipeline.train -m learner.alpha=0,0.01 seed=0,1
     python -m pipeline.train -m +sweep=regulariser|trials|sigma|degree [hydra/launcher=local workers=1]
-    python -m pipeline.aggregate multirun/sweeps/<name> --name <name>
+    python -m pipeline.tools.aggregate multirun/sweeps/<name> --name <name>
 
   ${hydra.help.footer}

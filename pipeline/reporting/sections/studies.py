@@ -55,7 +55,7 @@ def robust_section(root, unregularised: dict) -> list:
     path = root / "robust" / "study.json"
     if not path.exists():
         return ["Not run yet (`make robust`).", ""]
-    from pipeline.robust import GOALS, sentences
+    from pipeline.tools.robust import GOALS, sentences
     from pipeline.reporting.stats import wilson
 
     study = json.loads(path.read_text())
@@ -81,7 +81,7 @@ def robust_section(root, unregularised: dict) -> list:
 
 def studies_section(root) -> list:
     """Per study: its question, the computed headline from ``study.json``, its figure and table."""
-    from pipeline.sweeps.study import sentences
+    from pipeline.tools.sweeps.study import sentences
 
     out = ["Each study is a Hydra sweep at the paper's length (10 runs x 200 updates, the paper's regularised "
            "learner otherwise), run by `make studies` and committed under `reports/studies/`; `dvc repro` reads "

@@ -28,8 +28,8 @@ from omegaconf import OmegaConf
 
 from pipeline.reporting import efficiency, stats
 from pipeline.reporting.metrics import THRESHOLD, collapsed
-from pipeline.sweeps.discover import Job, overrides_dict
-from pipeline.sweeps.tables import short_name
+from pipeline.tools.sweeps.discover import Job, overrides_dict
+from pipeline.tools.sweeps.tables import short_name
 
 
 

@@ -1,6 +1,6 @@
 """Watch a controller: one noise-free episode of a policy, its return and outcome, and optionally a GIF.
 
-``python -m pipeline.play policy=SOURCE [exp=NAME] [run=R] [update=U] [start=[x,angle]] [horizon=N]
+``python -m pipeline.tools.play policy=SOURCE [exp=NAME] [run=R] [update=U] [start=[x,angle]] [horizon=N]
 [video=out.gif] [size=320x240] [fps=F] [KEY=VALUE ...]``
 
 Arguments read as a Hydra app's do: ``key=value``, where the keys above are play's own and every other
@@ -61,7 +61,7 @@ _JOB_SECTIONS = ("plant", "policy")  # what a job's policy needs to run as it wa
 
 
 def parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m pipeline.play", description=__doc__,
+    p = argparse.ArgumentParser(prog="python -m pipeline.tools.play", description=__doc__,
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--policy", required=True, metavar="SOURCE",
                    help="initial.json, a policy file, a history.npz or a folder holding one")

@@ -1,4 +1,4 @@
-"""Tool ``python -m pipeline.robust`` (``make robust``): how robust the cart-pole learners' controllers are.
+"""Tool ``python -m pipeline.tools.robust`` (``make robust``): how robust the cart-pole learners' controllers are.
 
 The study of issue 22: each arm is a learner trained by ``pipeline.train`` (a sweep job of
 ``conf/sweep/robust.yaml``, or the paper's regularised learner, ``data/cartpole/train/reg``), and
@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-THRESHOLD = -62.0  # the paper's best single run (pipeline.sweeps.study)
+THRESHOLD = -62.0  # the paper's best single run (pipeline.tools.sweeps.study)
 PERTURBATION = 0.05
 
 
@@ -228,7 +228,7 @@ def markdown(arms: dict, refs: dict, lines: list[str], arm_dirs: dict) -> str:
     head = ["# Study `robust`", "",
             "Learners that keep the controller robust (issue 22): the certified step, trials from the start box, "
             "trials on perturbed plants, and their combination, each against the paper's regularised learner. "
-            "Every run's final policy is measured on every axis (the module docstring of `pipeline/robust.py` "
+            "Every run's final policy is measured on every axis (the module docstring of `pipeline/tools/robust.py` "
             "defines each); `pareto.png` plots return against region of attraction.", ""]
     rows = ["| arm | runs | final [95% CI] | all 66 | RoA (median) | 5% fail (median) | 5% return (median) | "
             "destab. change (median) | trials to -62 (median) | collapsed | from |",

@@ -16,7 +16,7 @@ import pandas as pd
 
 from pipeline.core.io import atomic_write
 from pipeline.reporting.metrics import below_start, collapsed
-from pipeline.sweeps.discover import Job, overrides_dict, sweep_command
+from pipeline.tools.sweeps.discover import Job, overrides_dict, sweep_command
 
 # outcome columns of the job table: (column, markdown header, markdown format)
 OUTCOME = [

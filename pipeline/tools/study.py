@@ -1,13 +1,13 @@
 """Summarise studies (sweeps at the paper's length) into ``reports/studies/<name>/``.
 
-``python -m pipeline.study multirun/studies --out reports/studies [--studies trials sigma ...]``
+``python -m pipeline.tools.study multirun/studies --out reports/studies [--studies trials sigma ...]``
 (``make studies`` runs the sweeps first) reads each ``<root>/<name>/`` sweep directory and writes
 ``<out>/<name>/``:
 
 - ``study.json``: per job its setting, status and statistics (final reward with a 95% bootstrap
   interval, median and IQM; collapsed runs with a Wilson interval; trials to reach -62 and to
   settle; runs solving every generalisation start; faults), the best setting and, for studies of
-  arms at several rates, each arm's best (:mod:`pipeline.sweeps.study`);
+  arms at several rates, each arm's best (:mod:`pipeline.tools.sweeps.study`);
 - ``table.md`` (headline sentences and one row per job) and ``table.csv``;
 - ``figure.png``: reward against trials with 95% bootstrap bands, and the final rewards.
 
@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.core.io import atomic_write
-from pipeline.sweeps import discover, study, tables
+from pipeline.tools.sweeps import discover, study, tables
 
 OUTPUTS = ("study.json", "table.md", "table.csv", "figure.png")
 
@@ -58,7 +58,7 @@ def summarise(sweep_dir: Path, name: str, out_root: Path, reference_runs: Path |
 
 
 def pick_best(out_root: Path, names: list[str]) -> tuple[dict, list[str]]:
-    """The best job over the studies' ``study.json`` (:func:`pipeline.sweeps.study.rank_key`) and the
+    """The best job over the studies' ``study.json`` (:func:`pipeline.tools.sweeps.study.rank_key`) and the
     overrides that rerun its setting: the study's preset and the job's swept values."""
     candidates = []
     for name in names:

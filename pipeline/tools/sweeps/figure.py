@@ -13,8 +13,8 @@ import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
 
 from pipeline.core.io import atomic_write  # noqa: E402
-from pipeline.sweeps.discover import Job  # noqa: E402
-from pipeline.sweeps.tables import final_rewards  # noqa: E402
+from pipeline.tools.sweeps.discover import Job  # noqa: E402
+from pipeline.tools.sweeps.tables import final_rewards  # noqa: E402
 
 
 def sweep_figure(path: Path, name: str, jobs: list[Job], table: pd.DataFrame, x: str | None,
@@ -30,7 +30,7 @@ def sweep_figure(path: Path, name: str, jobs: list[Job], table: pd.DataFrame, x:
     jobs : list of Job
         The jobs, in the order of the rows of ``table``.
     table : pandas.DataFrame
-        :func:`pipeline.sweeps.tables.job_table` of ``jobs``.
+        :func:`pipeline.tools.sweeps.tables.job_table` of ``jobs``.
     x, hue : str or None
         Short names of the x-axis and line keys (None: jobs on the x axis, one series).
     """

@@ -1,4 +1,4 @@
-"""``python -m pipeline.timings DIR``: the wall time of each stage of the last run (``make timings``).
+"""``python -m pipeline.tools.timings DIR``: the wall time of each stage of the last run (``make timings``).
 
 The stages write ``<DIR>/<stage>.json`` (``dvc.yaml`` sets ``timings=logs/timings``): a
 record no stage depends on and DVC does not hash, so timing noise never reaches an output.
@@ -17,7 +17,8 @@ from pipeline.core.app import read_timings
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1:
-        print("usage: python -m pipeline.timings DIR (make timings: the timings= folder of dvc.yaml)", file=sys.stderr)
+        print("usage: python -m pipeline.tools.timings DIR (make timings: the timings= folder of dvc.yaml)",
+              file=sys.stderr)
         return 2
     folder = Path(argv[0])
     records = read_timings(folder) if folder.is_dir() else []

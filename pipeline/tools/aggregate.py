@@ -1,11 +1,11 @@
 """Collect a Hydra sweep of ``pipeline.train`` into one table and one figure.
 
-``python -m pipeline.aggregate multirun/sweeps/regulariser --name regulariser`` reads the
+``python -m pipeline.tools.aggregate multirun/sweeps/regulariser --name regulariser`` reads the
 sweep directory (``multirun.yaml`` and every job's ``.hydra/``, ``summary.json``,
 ``history.npz`` and ``timings.json``) and writes ``reports/sweeps/<name>/``:
 
 - ``table.csv``: one row per job of the sweep, the swept values, the learning outcome and a
-  ``status`` (``ok``, ``missing``, ``stale`` or ``extra``; see ``pipeline.sweeps.discover``).
+  ``status`` (``ok``, ``missing``, ``stale`` or ``extra``; see ``pipeline.tools.sweeps.discover``).
   The expected jobs come from ``multirun.yaml`` in the basic sweeper's order, so a job that
   never wrote its outputs is listed, never dropped.
 - ``table.md``: the same, plus a pivot of the final reward (x by line).
@@ -28,8 +28,8 @@ import sys
 from pathlib import Path
 
 from pipeline.core.io import atomic_write
-from pipeline.sweeps import discover, tables
-from pipeline.sweeps.figure import sweep_figure
+from pipeline.tools.sweeps import discover, tables
+from pipeline.tools.sweeps.figure import sweep_figure
 
 OUTPUTS = ("table.csv", "table.md", "figure.png")
 

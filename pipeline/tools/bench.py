@@ -1,6 +1,6 @@
 """Benchmark: the training loop's cost per simulated step against bare ``mujoco.batch.Batch.step``.
 
-``python -m pipeline.bench [--rounds 15] [--seeds 10] [--updates 2] [--no-growth]`` (``make bench``)
+``python -m pipeline.tools.bench [--rounds 15] [--seeds 10] [--updates 2] [--no-growth]`` (``make bench``)
 prints, in one process and on one MuJoCo thread:
 
 1. **The ratio.** After one untimed warm-up round, interleaved rounds (alternating which side

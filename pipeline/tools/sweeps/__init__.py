@@ -1,6 +1,6 @@
 """Collect a Hydra sweep of ``pipeline.train``: discover its jobs, tabulate them, draw them.
 
 ``discover`` reads the sweep directory and gives every job a status, ``tables`` builds the
-per-job table and its markdown, ``figure`` draws the sweep; ``pipeline.aggregate`` is the
+per-job table and its markdown, ``figure`` draws the sweep; ``pipeline.tools.aggregate`` is the
 command line over them.
 """

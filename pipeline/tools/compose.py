@@ -1,6 +1,6 @@
 """Compose ``conf/`` into ``params.yaml`` (``dvc repro`` never composes; DVC's ``exp run -S`` does).
 
-``python -m pipeline.compose [overrides...]`` checks the composition (every key typed and
+``python -m pipeline.tools.compose [overrides...]`` checks the composition (every key typed and
 range-checked, one line naming the key otherwise) and writes params.yaml;
 ``--check`` exits 1 if the committed params.yaml differs from the composition;
 ``--validate [FILE]`` only checks a params file (default params.yaml), as every stage does first.
@@ -52,7 +52,8 @@ def main(argv=None) -> int:
         with open(args.output) as fh:
             current = fh.read()
         if current != text:
-            print(f"{args.output} is not the composition of conf/ {args.overrides}; run `python -m pipeline.compose`")
+            print(f"{args.output} is not the composition of conf/ {args.overrides}; "
+                  "run `python -m pipeline.tools.compose`")
             return 1
         print(f"{args.output} matches conf/")
         return 0
