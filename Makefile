@@ -67,7 +67,7 @@ STUDIES ?= trials sigma degree estimator step regulariser
 studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `make robust`) and rewrite reports/studies/ (commit it)
 	@failed=""; for s in $(STUDIES); do \
 	  echo "== study $$s"; \
-	  $(BIN)/python -m pipeline.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
+	  $(BIN)/python -m pipeline.stages.train -m +sweep=$$s hydra/launcher=local workers=1 progress=false resume=true \
 	    || failed="$$failed $$s"; \
 	done; \
 	$(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies $(STUDIES); \
@@ -75,7 +75,7 @@ studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `
 	echo "== the best setting at the paper's full size (20 runs x 200 updates)"; \
 	best=$$($(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies $(STUDIES) --pick-best) \
 	  || exit 1; \
-	$(BIN)/python -m pipeline.train -m $$best cartpole.train.runs=20 hydra.sweep.dir=multirun/studies/best \
+	$(BIN)/python -m pipeline.stages.train -m $$best cartpole.train.runs=20 hydra.sweep.dir=multirun/studies/best \
 	  workers=2 progress=false resume=true || failed="$$failed best"; \
 	$(BIN)/dvc repro train@cartpole-reg train@cartpole-unreg || exit 1; \
 	$(BIN)/python -m pipeline.tools.study multirun/studies --out reports/studies --studies best --beside data/cartpole/train; \
@@ -85,10 +85,10 @@ studies: setup  ## run the studies (conf/sweep/; about 35 min on 2 cores, then `
 
 robust: setup  ## the robust-learning study (conf/sweep/robust.yaml; about 30 min on 2 cores): reports/studies/robust/, reports/metrics/robust.json
 	$(BIN)/dvc repro train@cartpole-reg references analyse
-	$(BIN)/python -m pipeline.train -m +sweep=robust hydra/launcher=local workers=1 progress=false resume=true
-	$(BIN)/python -m pipeline.train -m +arm=robust-best variant=reg cartpole.train.runs=20 \
+	$(BIN)/python -m pipeline.stages.train -m +sweep=robust hydra/launcher=local workers=1 progress=false resume=true
+	$(BIN)/python -m pipeline.stages.train -m +arm=robust-best variant=reg cartpole.train.runs=20 \
 	  hydra.sweep.dir=multirun/robust/best workers=2 progress=false resume=true
-	$(BIN)/python -m pipeline.train -m +arm=robust-certify_alpha0 variant=reg cartpole.train.runs=20 \
+	$(BIN)/python -m pipeline.stages.train -m +arm=robust-certify_alpha0 variant=reg cartpole.train.runs=20 \
 	  hydra.sweep.dir=multirun/robust/certify_alpha0 workers=2 progress=false resume=true
 	$(BIN)/python -m pipeline.tools.robust --data data/cartpole --references reports/metrics/references.json \
 	  --out reports/studies --metrics reports/metrics --arm paper=data/cartpole/train/reg \

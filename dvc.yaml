@@ -20,25 +20,57 @@ vars:
   - app: >-
       --config-dir . --config-name params hydra.run.dir=. hydra.output_subdir=null
       hydra/job_logging=stdout hydra/hydra_logging=disabled timings=logs/timings
+  # The items of media and render, one per experiment with a module of its own. DVC takes no per-item list
+  # (`deps: ${item.deps}` fails its schema, `- ${item.deps}` "Cannot interpolate data of type 'list'"), but it
+  # indexes one (`${item.clips[1]}`): so an item lists each kind of entry at the same length as the other, and
+  # the one with fewer repeats an entry, which DVC reads once (one output, one key).
+  - clips:
+      cartpole:   # the imitation beside the best regularised run (cartpole_reg), the worst unregularised run
+        plant: cartpole          # zpolicy/plants/<plant>: its package and MJCF
+        variant: "null"          # media reads every learner its clips name: the first is the default
+        trained: train           # data/<exp>/<trained>: the histories its clips pick from (reg and unreg)
+        clips: [cartpole_reg, cartpole_unreg]
+      robot:      # the imitation beside the best seed's optimised interception
+        plant: ball_interception
+        variant: enac
+        trained: train/enac
+        clips: [robot, robot]    # one clip
+  - figures:
+      cartpole:   # Figure 3, plots/fig3.csv and metrics/cartpole.json
+        plant: cartpole/__init__.py   # the figures import the package and open no MJCF
+        deps: [data/cartpole/generalise.json, data/cartpole/anchor.json, pipeline/reporting/efficiency.py]
+        params: [cartpole.learners, cartpole.learners]   # no key beyond seed and <exp>.learners
+        figures: [fig3.png, fig3.png, fig3.png]
+        plots: [fig3.csv, fig3.csv]
+      robot:      # Figures 4 and 5, plots/fig{4,5}.csv and metrics/robot.json
+        plant: ball_interception
+        deps: [data/robot/evaluate/enac/evaluate.json, data/robot/evaluate/no_line_search/evaluate.json,
+               data/robot/demo.npz]
+        params: [robot.plant, robot.evaluate]
+        figures: [fig4.png, fig4_time.png, fig5.png]
+        plots: [fig4.csv, fig5.csv]
 
 stages:
   demonstrate:
     foreach: ${modules}   # the experiments with a module of their own, each with its plant's package (zpolicy/plants/<plant>/)
     do:
-      cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
+      cmd: ${python} -m pipeline.stages.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
-        - pipeline/demonstrate.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/metrics.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/demonstrate.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -76,21 +108,24 @@ stages:
   imitate:
     foreach: ${modules}   # the experiments with a module of their own, each with its plant's package (zpolicy/plants/<plant>/)
     do:
-      cmd: ${python} -m pipeline.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
+      cmd: ${python} -m pipeline.stages.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
       deps:
         - data/${key}/demo.npz
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/imitate.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/metrics.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/imitate.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -129,22 +164,25 @@ stages:
     foreach: ${trained}   # every learner of those: {experiment, variant, plant} (robot-no_line_search: the paper's 14 x 5)
     do:
       cmd: >-
-        ${python} -m pipeline.train ${app} exp=${item.experiment} variant=${item.variant}
+        ${python} -m pipeline.stages.train ${app} exp=${item.experiment} variant=${item.variant}
         in_dir=data/${item.experiment} out_dir=data/${item.experiment}/train/${item.variant}
       deps:
         - data/${item.experiment}/initial.json
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/metrics.py
-        - pipeline/core/numerics.py
-        - pipeline/train.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/train.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -182,20 +220,23 @@ stages:
         - data/${item.experiment}/train/${item.variant}
 
   anchor:
-    cmd: ${python} -m pipeline.anchor ${app} exp=cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.stages.anchor ${app} exp=cartpole out_dir=data/cartpole
     deps:
       - pipeline/__init__.py
-      - pipeline/anchor.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
+      - pipeline/reporting/__init__.py
       - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/anchor.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -231,22 +272,25 @@ stages:
       - data/cartpole/anchor.json
 
   generalise:
-    cmd: ${python} -m pipeline.generalise ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.stages.generalise ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
     deps:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/generalise.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
+      - pipeline/reporting/__init__.py
       - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/generalise.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -287,22 +331,25 @@ stages:
     foreach: ${evaluated}   # every learner of those with an evaluate section
     do:
       cmd: >-
-        ${python} -m pipeline.evaluate ${app} exp=${item.experiment} variant=${item.variant} in_dir=data/${item.experiment}
+        ${python} -m pipeline.stages.evaluate ${app} exp=${item.experiment} variant=${item.variant} in_dir=data/${item.experiment}
         out_dir=data/${item.experiment}/evaluate/${item.variant}
       deps:
         - data/${item.experiment}/train/${item.variant}
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
-        - pipeline/evaluate.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/metrics.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/evaluate.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -340,25 +387,28 @@ stages:
 
   analyse:
     # control analysis of the cart-pole policies: closed-loop poles, margins, sensitivity, region of attraction
-    cmd: ${python} -m pipeline.analyse ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
+    cmd: ${python} -m pipeline.stages.analyse ${app} exp=cartpole in_dir=data/cartpole out_dir=data/cartpole
     deps:
       - data/cartpole/initial.json
       - data/cartpole/anchor.json
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
-      - pipeline/analyse.py
-      - pipeline/reporting/analysis.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
+      - pipeline/reporting/__init__.py
+      - pipeline/reporting/analysis.py
       - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/analyse.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis.py
@@ -397,9 +447,9 @@ stages:
       - data/cartpole/analysis.json
       - data/cartpole/analysis.npz
 
-  fig_analysis:
+  render_analysis:
     # the control analysis's figures and metrics
-    cmd: ${python} -m pipeline.render_analysis ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
+    cmd: ${python} -m pipeline.stages.render_analysis ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
     deps:
       - data/cartpole/analysis.json
       - data/cartpole/analysis.npz
@@ -407,18 +457,21 @@ stages:
       - data/cartpole/train/reg
       - data/cartpole/train/unreg
       - pipeline/__init__.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
+      - pipeline/reporting/__init__.py
       - pipeline/reporting/figures.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
       - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - pipeline/render_analysis.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/render_analysis.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -465,22 +518,25 @@ stages:
 
   references:
     # the LQR anchor, the best static full-state gain and the learned runs: return, generalisation, robustness
-    cmd: ${python} -m pipeline.references ${app} exp=cartpole variant=reg in_dir=data/cartpole out_dir=reports
+    cmd: ${python} -m pipeline.stages.references ${app} exp=cartpole variant=reg in_dir=data/cartpole out_dir=reports
     deps:
       - data/cartpole/train/reg
       - data/cartpole/generalise.json
       - pipeline/__init__.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
+      - pipeline/reporting/__init__.py
       - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - pipeline/references.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/references.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/analysis_linear.py
@@ -520,260 +576,148 @@ stages:
       - reports/metrics/references.json:
           cache: false
 
-  media_cartpole:
-    # clips: the imitation beside the best regularised run, and the worst unregularised run
-    cmd: ${python} -m pipeline.media ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
-    deps:
-      - data/cartpole/initial.json
-      - data/cartpole/train/reg
-      - data/cartpole/train/unreg
-      - pipeline/__init__.py
-      - pipeline/core/app.py
-      - pipeline/core/composition.py
-      - pipeline/core/config.py
-      - pipeline/experiments/__init__.py
-      - pipeline/experiments/base.py
-      - pipeline/experiments/cartpole.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
-      - pipeline/media.py
-      - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - zpolicy/__init__.py
-      - zpolicy/_files.py
-      - zpolicy/analysis_linear.py
-      - zpolicy/analysis_margins.py
-      - zpolicy/certify.py
-      - zpolicy/controllers.py
-      - zpolicy/demonstrators.py
-      - zpolicy/estimators.py
-      - zpolicy/exploration.py
-      - zpolicy/history.py
-      - zpolicy/imitation.py
-      - zpolicy/learn.py
-      - zpolicy/learner_config.py
-      - zpolicy/lifeline.py
-      - zpolicy/linearise.py
-      - zpolicy/parallel.py
-      - zpolicy/plants/__init__.py
-      - zpolicy/plants/base.py
-      - zpolicy/plants/cartpole/__init__.py
-      - zpolicy/plants/cartpole/cartpole.xml
-      - zpolicy/plants/model.py
-      - zpolicy/plants/model_params.py
-      - zpolicy/policy.py
-      - zpolicy/render.py
-      - zpolicy/rollout.py
-      - zpolicy/step_rules.py
-      - zpolicy/streams.py
-    params:
-      - seed
-      - cartpole.plant
-      - cartpole.policy
-      - cartpole.train.start
-    outs:
-      - reports/media/cartpole_reg.gif:
-          cache: false
-      - reports/media/cartpole_reg.mp4:
-          cache: false
-      - reports/media/cartpole_unreg.gif:
-          cache: false
-      - reports/media/cartpole_unreg.mp4:
-          cache: false
+  media:
+    # clips, each a GIF and its MP4 (a configured experiment's: media_model)
+    foreach: ${clips}   # vars above
+    do:
+      cmd: >-
+        ${python} -m pipeline.stages.media ${app} exp=${key} variant=${item.variant} in_dir=data/${key}
+        out_dir=reports
+      deps:
+        - data/${key}/initial.json
+        - data/${key}/${item.trained}   # the histories its clips pick from
+        - pipeline/__init__.py
+        - pipeline/core/__init__.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
+        - pipeline/experiments/${key}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/reporting/__init__.py
+        - pipeline/reporting/metrics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/media.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/history.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/parallel.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
+        - zpolicy/policy.py
+        - zpolicy/render.py
+        - zpolicy/rollout.py
+        - zpolicy/step_rules.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.plant
+        - ${key}.policy
+        - ${key}.train.start
+      outs:
+        - reports/media/${item.clips[0]}.gif:
+            cache: false
+        - reports/media/${item.clips[0]}.mp4:
+            cache: false
+        - reports/media/${item.clips[1]}.gif:
+            cache: false
+        - reports/media/${item.clips[1]}.mp4:
+            cache: false
 
-  media_robot:
-    # a clip: the imitation beside the best seed's optimised interception
-    cmd: ${python} -m pipeline.media ${app} exp=robot variant=enac in_dir=data/robot out_dir=reports
-    deps:
-      - data/robot/initial.json
-      - data/robot/train/enac
-      - pipeline/__init__.py
-      - pipeline/core/app.py
-      - pipeline/core/composition.py
-      - pipeline/core/config.py
-      - pipeline/experiments/__init__.py
-      - pipeline/experiments/base.py
-      - pipeline/experiments/robot.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
-      - pipeline/media.py
-      - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - zpolicy/__init__.py
-      - zpolicy/_files.py
-      - zpolicy/analysis_linear.py
-      - zpolicy/analysis_margins.py
-      - zpolicy/certify.py
-      - zpolicy/controllers.py
-      - zpolicy/demonstrators.py
-      - zpolicy/estimators.py
-      - zpolicy/exploration.py
-      - zpolicy/history.py
-      - zpolicy/imitation.py
-      - zpolicy/learn.py
-      - zpolicy/learner_config.py
-      - zpolicy/lifeline.py
-      - zpolicy/linearise.py
-      - zpolicy/parallel.py
-      - zpolicy/plants/__init__.py
-      - zpolicy/plants/ball_interception/__init__.py
-      - zpolicy/plants/ball_interception/ball_interception.xml
-      - zpolicy/plants/ball_interception/model.py
-      - zpolicy/plants/base.py
-      - zpolicy/plants/model.py
-      - zpolicy/plants/model_params.py
-      - zpolicy/policy.py
-      - zpolicy/render.py
-      - zpolicy/rollout.py
-      - zpolicy/step_rules.py
-      - zpolicy/streams.py
-    params:
-      - seed
-      - robot.plant
-      - robot.policy
-      - robot.train.start
-    outs:
-      - reports/media/robot.gif:
-          cache: false
-      - reports/media/robot.mp4:
-          cache: false
-
-  fig3:
-    # Figure 3 and the cart-pole metrics
-    cmd: ${python} -m pipeline.render ${app} exp=cartpole in_dir=data/cartpole out_dir=reports
-    deps:
-      - data/cartpole/train/reg
-      - data/cartpole/train/unreg
-      - data/cartpole/generalise.json
-      - data/cartpole/anchor.json
-      - data/cartpole/initial.json
-      - data/cartpole/demo.json
-      - pipeline/__init__.py
-      - pipeline/core/app.py
-      - pipeline/core/composition.py
-      - pipeline/core/config.py
-      - pipeline/reporting/efficiency.py
-      - pipeline/experiments/__init__.py
-      - pipeline/experiments/base.py
-      - pipeline/experiments/cartpole.py
-      - pipeline/reporting/figures.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
-      - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - pipeline/render.py
-      - pipeline/reporting/stats.py
-      - zpolicy/__init__.py
-      - zpolicy/_files.py
-      - zpolicy/analysis_linear.py
-      - zpolicy/analysis_margins.py
-      - zpolicy/certify.py
-      - zpolicy/controllers.py
-      - zpolicy/demonstrators.py
-      - zpolicy/estimators.py
-      - zpolicy/exploration.py
-      - zpolicy/history.py
-      - zpolicy/imitation.py
-      - zpolicy/learn.py
-      - zpolicy/learner_config.py
-      - zpolicy/lifeline.py
-      - zpolicy/linearise.py
-      - zpolicy/parallel.py
-      - zpolicy/plants/__init__.py
-      - zpolicy/plants/base.py
-      - zpolicy/plants/cartpole/__init__.py
-      - zpolicy/plants/model.py
-      - zpolicy/plants/model_params.py
-      - zpolicy/policy.py
-      - zpolicy/rollout.py
-      - zpolicy/step_rules.py
-      - zpolicy/streams.py
-    params:
-      - seed
-      - cartpole.learners
-    outs:
-      - reports/figures/fig3.png:
-          cache: false
-      - reports/plots/fig3.csv:
-          cache: false
-    metrics:
-      - reports/metrics/cartpole.json:
-          cache: false
-
-  fig4_5:
-    # Figures 4 and 5 and the robot metrics
-    cmd: ${python} -m pipeline.render ${app} exp=robot in_dir=data/robot out_dir=reports
-    deps:
-      - data/robot/train/enac
-      - data/robot/train/no_line_search
-      - data/robot/evaluate/enac/evaluate.json
-      - data/robot/evaluate/no_line_search/evaluate.json
-      - data/robot/demo.npz
-      - data/robot/demo.json
-      - data/robot/initial.json
-      - pipeline/__init__.py
-      - pipeline/core/app.py
-      - pipeline/core/composition.py
-      - pipeline/core/config.py
-      - pipeline/experiments/__init__.py
-      - pipeline/experiments/base.py
-      - pipeline/experiments/robot.py
-      - pipeline/reporting/figures.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
-      - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - pipeline/render.py
-      - pipeline/reporting/stats.py
-      - zpolicy/__init__.py
-      - zpolicy/_files.py
-      - zpolicy/analysis_linear.py
-      - zpolicy/analysis_margins.py
-      - zpolicy/certify.py
-      - zpolicy/controllers.py
-      - zpolicy/demonstrators.py
-      - zpolicy/estimators.py
-      - zpolicy/exploration.py
-      - zpolicy/history.py
-      - zpolicy/imitation.py
-      - zpolicy/learn.py
-      - zpolicy/learner_config.py
-      - zpolicy/lifeline.py
-      - zpolicy/linearise.py
-      - zpolicy/parallel.py
-      - zpolicy/plants/__init__.py
-      - zpolicy/plants/ball_interception/__init__.py
-      - zpolicy/plants/ball_interception/ball_interception.xml
-      - zpolicy/plants/ball_interception/model.py
-      - zpolicy/plants/base.py
-      - zpolicy/plants/model.py
-      - zpolicy/plants/model_params.py
-      - zpolicy/policy.py
-      - zpolicy/rollout.py
-      - zpolicy/step_rules.py
-      - zpolicy/streams.py
-    params:
-      - seed
-      - robot.plant
-      - robot.learners
-      - robot.evaluate
-    outs:
-      - reports/figures/fig4.png:
-          cache: false
-      - reports/figures/fig4_time.png:
-          cache: false
-      - reports/plots/fig4.csv:
-          cache: false
-      - reports/figures/fig5.png:
-          cache: false
-      - reports/plots/fig5.csv:
-          cache: false
-    metrics:
-      - reports/metrics/robot.json:
-          cache: false
+  render:
+    # the paper's figures, the CSVs behind them and the metrics (a configured experiment's: render_model)
+    foreach: ${figures}   # vars above
+    do:
+      cmd: ${python} -m pipeline.stages.render ${app} exp=${key} in_dir=data/${key} out_dir=reports
+      deps:
+        - data/${key}/train
+        - data/${key}/initial.json
+        - data/${key}/demo.json
+        - ${item.deps[0]}
+        - ${item.deps[1]}
+        - ${item.deps[2]}
+        - pipeline/__init__.py
+        - pipeline/core/__init__.py
+        - pipeline/core/app.py
+        - pipeline/core/composition.py
+        - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
+        - pipeline/experiments/${key}.py
+        - pipeline/experiments/__init__.py
+        - pipeline/experiments/base.py
+        - pipeline/reporting/__init__.py
+        - pipeline/reporting/figures.py
+        - pipeline/reporting/metrics.py
+        - pipeline/reporting/stats.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/render.py
+        - zpolicy/__init__.py
+        - zpolicy/_files.py
+        - zpolicy/analysis_linear.py
+        - zpolicy/analysis_margins.py
+        - zpolicy/certify.py
+        - zpolicy/controllers.py
+        - zpolicy/demonstrators.py
+        - zpolicy/estimators.py
+        - zpolicy/exploration.py
+        - zpolicy/history.py
+        - zpolicy/imitation.py
+        - zpolicy/learn.py
+        - zpolicy/learner_config.py
+        - zpolicy/lifeline.py
+        - zpolicy/linearise.py
+        - zpolicy/parallel.py
+        - zpolicy/plants/${item.plant}
+        - zpolicy/plants/__init__.py
+        - zpolicy/plants/base.py
+        - zpolicy/plants/model.py
+        - zpolicy/plants/model_params.py
+        - zpolicy/policy.py
+        - zpolicy/rollout.py
+        - zpolicy/step_rules.py
+        - zpolicy/streams.py
+      params:
+        - seed
+        - ${key}.learners
+        - ${item.params[0]}
+        - ${item.params[1]}
+      outs:
+        - reports/figures/${item.figures[0]}:
+            cache: false
+        - reports/figures/${item.figures[1]}:
+            cache: false
+        - reports/figures/${item.figures[2]}:
+            cache: false
+        - reports/plots/${item.plots[0]}:
+            cache: false
+        - reports/plots/${item.plots[1]}:
+            cache: false
+      metrics:
+        - reports/metrics/${key}.json:
+            cache: false
 
   report:
-    cmd: ${python} -m pipeline.report ${app} in_dir=reports out_dir=reports
+    cmd: ${python} -m pipeline.stages.report ${app} in_dir=reports out_dir=reports
     deps:
       - reports/metrics/cartpole.json
       - reports/metrics/robot.json
@@ -782,29 +726,33 @@ stages:
       - reports/metrics/gym.json
       - reports/metrics/models.json
       - reports/metrics/model_references.json
-      - reports/media              # every experiment's clips (stages media_*), each named in the report
-      - reports/figures            # every experiment's figures (stages fig3, fig4_5, fig_analysis, render_model)
+      - reports/media              # every experiment's clips (stages media, media_model), each named in the report
+      - reports/figures            # every experiment's figures (stages render, render_analysis, render_model)
       - reports/studies           # committed by `make studies`, never run by dvc repro
       - pipeline/__init__.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
-      - pipeline/reporting/efficiency.py
+      - pipeline/core/io.py
+      - pipeline/core/jobs.py
+      - pipeline/core/numerics.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
       - pipeline/experiments/robot.py
-      - pipeline/core/io.py
-      - pipeline/core/jobs.py
-      - pipeline/reporting/metrics.py
-      - pipeline/core/numerics.py
-      - pipeline/report.py
       - pipeline/reporting/__init__.py
+      - pipeline/reporting/efficiency.py
+      - pipeline/reporting/metrics.py
+      - pipeline/reporting/sections/__init__.py
       - pipeline/reporting/sections/configured.py
       - pipeline/reporting/sections/paper.py
       - pipeline/reporting/sections/studies.py
-      - pipeline/tools/robust.py
       - pipeline/reporting/stats.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/report.py
+      - pipeline/tools/__init__.py
+      - pipeline/tools/robust.py
       - pipeline/tools/sweeps/__init__.py
       - pipeline/tools/sweeps/discover.py
       - pipeline/tools/sweeps/study.py
@@ -853,21 +801,23 @@ stages:
   demonstrate_model:
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.demonstrate ${app} exp=${key} out_dir=data/${key}
+      cmd: ${python} -m pipeline.stages.demonstrate ${app} exp=${key} out_dir=data/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
-        - pipeline/demonstrate.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/demonstrate.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -904,22 +854,24 @@ stages:
   imitate_model:
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
+      cmd: ${python} -m pipeline.stages.imitate ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.npz
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/imitate.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/imitate.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -957,23 +909,26 @@ stages:
   train_model:   # the experiment's first learner (variant=null)
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.train ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}/train
+      cmd: ${python} -m pipeline.stages.train ${app} exp=${key} in_dir=data/${key} out_dir=data/${key}/train
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/metrics.py
-        - pipeline/core/numerics.py
-        - pipeline/train.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/train.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1014,24 +969,26 @@ stages:
   analyse_model:   # closed-loop poles and margins on MuJoCo's linearisation, and a region-of-attraction slice
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.analyse_model ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
+      cmd: ${python} -m pipeline.stages.analyse_model ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.json
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/analyse_model.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/analyse_model.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis.py
@@ -1070,23 +1027,25 @@ stages:
   generalise_model:   # every run's final policy from a slice of starts (the experiments with a generalise section)
     foreach: ${generalised}
     do:
-      cmd: ${python} -m pipeline.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
+      cmd: ${python} -m pipeline.stages.generalise ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/generalise.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/generalise.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1125,24 +1084,26 @@ stages:
   references_model:   # the full-state LQR, the demonstrator, the imitation and the deployed run: return, 5 % errors (the experiments with a references section)
     foreach: ${referenced}
     do:
-      cmd: ${python} -m pipeline.references ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
+      cmd: ${python} -m pipeline.stages.references ${app} exp=${key} in_dir=data/${key} out_dir=data/analysis/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.json
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
-        - pipeline/references.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/references.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis.py
@@ -1183,24 +1144,26 @@ stages:
   score:   # Gymnasium's own score (extra gym) of the demonstrator, the imitation and the best learned run
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.score ${app} exp=${key} in_dir=data/${key} out_dir=data/gym/${key}
+      cmd: ${python} -m pipeline.stages.score ${app} exp=${key} in_dir=data/${key} out_dir=data/gym/${key}
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/demo.json
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
-        - pipeline/score.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/score.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1240,23 +1203,25 @@ stages:
   media_model:   # a clip: the imitation beside the deployed learned run (the best final evaluation, as score deploys)
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.media ${app} exp=${key} in_dir=data/${key} out_dir=reports
+      cmd: ${python} -m pipeline.stages.media ${app} exp=${key} in_dir=data/${key} out_dir=reports
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/initial.json
         - data/${key}/train
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/media.py
-        - pipeline/core/numerics.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/media.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1298,23 +1263,26 @@ stages:
   render_model:   # a figure: the first learner's returns per update (figures/<name>_learning.png)
     foreach: ${configured}
     do:
-      cmd: ${python} -m pipeline.render ${app} exp=${key} in_dir=data/${key} out_dir=reports
+      cmd: ${python} -m pipeline.stages.render ${app} exp=${key} in_dir=data/${key} out_dir=reports
       deps:
         - ${item.model_file}   # the MJCF its plant reads (configured.<name>.model_file)
         - data/${key}/train
         - pipeline/__init__.py
+        - pipeline/core/__init__.py
         - pipeline/core/app.py
         - pipeline/core/composition.py
         - pipeline/core/config.py
+        - pipeline/core/io.py
+        - pipeline/core/jobs.py
+        - pipeline/core/numerics.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
         - pipeline/experiments/configured_schema.py
+        - pipeline/reporting/__init__.py
         - pipeline/reporting/figures.py
-        - pipeline/core/io.py
-        - pipeline/core/jobs.py
-        - pipeline/core/numerics.py
-        - pipeline/render.py
+        - pipeline/stages/__init__.py
+        - pipeline/stages/render.py
         - zpolicy/__init__.py
         - zpolicy/_files.py
         - zpolicy/analysis_linear.py
@@ -1348,19 +1316,21 @@ stages:
             cache: false
 
   gym_metrics:   # every configured experiment's Gymnasium score and control analysis in metrics files, its deployed policy beside them
-    cmd: ${python} -m pipeline.gym_metrics ${app} in_dir=data out_dir=reports
+    cmd: ${python} -m pipeline.stages.gym_metrics ${app} in_dir=data out_dir=reports
     deps:
       - data/analysis   # analysis.json of every configured experiment, generalise.json and references.json of those with the step
       - data/gym
       - pipeline/__init__.py
+      - pipeline/core/__init__.py
       - pipeline/core/app.py
       - pipeline/core/composition.py
       - pipeline/core/config.py
-      - pipeline/experiments/__init__.py
-      - pipeline/gym_metrics.py
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/experiments/__init__.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/gym_metrics.py
       - zpolicy/__init__.py
       - zpolicy/_files.py
       - zpolicy/controllers.py

@@ -124,7 +124,7 @@ def test_bad_certificate_config_is_one_line_before_any_work(override, message, t
 
     from pipeline.core.app import ROOT
 
-    res = subprocess.run([sys.executable, "-m", "pipeline.train", "exp=cartpole", f"out_dir={tmp_path / 'out'}",
+    res = subprocess.run([sys.executable, "-m", "pipeline.stages.train", "exp=cartpole", f"out_dir={tmp_path / 'out'}",
                           f"in_dir={tmp_path}", override, f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 2, res.stderr

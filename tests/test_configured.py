@@ -13,7 +13,7 @@ from conftest import ROOT, run_python
 
 def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
     """A stage's Hydra run directory under ``tmp_path`` (play is no Hydra app)."""
-    hydra = args[1].startswith("pipeline.") and args[1] != "pipeline.tools.play"
+    hydra = args[1].startswith("pipeline.stages.")
     return run_python([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args, timeout=timeout)
 
 
@@ -46,7 +46,7 @@ def one_line_error(res, words) -> str:
 ])
 @pytest.mark.slow
 def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
+    res = run(["-m", "pipeline.stages.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
     assert one_line_error(res, words).startswith("error: ")
     assert not (tmp_path / "out").exists() and not (tmp_path / "run").exists()
@@ -60,7 +60,7 @@ def test_a_bad_key_is_one_line_naming_it_before_any_work(override, words, tmp_pa
 ])
 @pytest.mark.slow
 def test_the_registry_must_name_exactly_the_configured_experiments(override, words, tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
+    res = run(["-m", "pipeline.stages.demonstrate", "exp=inverted_pendulum", override, f"out_dir={tmp_path / 'out'}"],
               tmp_path)
     one_line_error(res, words)
     assert not (tmp_path / "out").exists()
@@ -73,8 +73,8 @@ def test_the_registry_must_name_exactly_the_configured_experiments(override, wor
 def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, override, tmp_path):
     """generalise, references (and anchor, which reads references): optional sections of a configured experiment;
     set to null, the experiment has no such stage."""
-    res = run(["-m", f"pipeline.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}",
-               *([override] if override else [])], tmp_path)
+    res = run(["-m", f"pipeline.stages.{stage}", "exp=inverted_pendulum", f"in_dir={tmp_path}",
+               f"out_dir={tmp_path / 'out'}", *([override] if override else [])], tmp_path)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert res.returncode == 2, res.stderr
     assert lines == [f"error: {stage}: experiment 'inverted_pendulum' does not configure this stage (it has no "
@@ -84,7 +84,8 @@ def test_a_stage_the_experiment_does_not_configure_is_one_line(stage, override, 
 
 @pytest.mark.slow
 def test_score_refuses_an_experiment_without_a_gym_section(tmp_path):
-    res = run(["-m", "pipeline.score", "exp=cartpole", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"], tmp_path)
+    res = run(["-m", "pipeline.stages.score", "exp=cartpole", f"in_dir={tmp_path}", f"out_dir={tmp_path / 'out'}"],
+              tmp_path)
     assert res.returncode == 2 and "stage score runs configured experiments" in res.stderr
 
 
@@ -157,7 +158,7 @@ def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules()
 @pytest.mark.parametrize("mapping, stage", [("generalised", "generalise_model"), ("referenced", "references_model")])
 @pytest.mark.slow
 def test_a_stale_derived_entry_is_one_line(mapping, stage, tmp_path):
-    res = run(["-m", "pipeline.demonstrate", "exp=inverted_pendulum", f"{mapping}={{}}",
+    res = run(["-m", "pipeline.stages.demonstrate", "exp=inverted_pendulum", f"{mapping}={{}}",
                f"out_dir={tmp_path / 'out'}"], tmp_path)
     one_line_error(res, [f"{mapping}.inverted_pendulum is None", "python -m pipeline.tools.compose", stage])
 
@@ -169,7 +170,7 @@ def test_a_stale_derived_entry_is_one_line(mapping, stage, tmp_path):
 ])
 @pytest.mark.slow
 def test_a_bad_references_key_is_one_line_naming_it(override, words, tmp_path):
-    res = run(["-m", "pipeline.references", "exp=inverted_pendulum", override, f"in_dir={tmp_path}",
+    res = run(["-m", "pipeline.stages.references", "exp=inverted_pendulum", override, f"in_dir={tmp_path}",
                f"out_dir={tmp_path / 'out'}"], tmp_path)
     one_line_error(res, words)
     assert not (tmp_path / "out").exists()
@@ -187,6 +188,6 @@ def test_a_bad_references_key_is_one_line_naming_it(override, words, tmp_path):
 def test_the_experiments_with_a_module_name_themselves_and_their_learners(override, words, tmp_path):
     """dvc.yaml's demonstrate, imitate (modules), train (trained) and evaluate (evaluated) run over these mappings."""
     exp = "robot" if override.startswith("evaluated") else "cartpole"
-    res = run(["-m", "pipeline.demonstrate", f"exp={exp}", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
+    res = run(["-m", "pipeline.stages.demonstrate", f"exp={exp}", override, f"out_dir={tmp_path / 'out'}"], tmp_path)
     one_line_error(res, words)
     assert not (tmp_path / "out").exists()

@@ -177,7 +177,7 @@ def test_shell_blocks_are_valid(block):
 
 def hydra_overrides(argv: list[str]) -> list[str] | None:
     """The config overrides of a training or ``dvc exp run`` command (a sweep list: its first value), or None."""
-    if argv[:3] == [".venv/bin/python", "-m", "pipeline.train"]:
+    if argv[:3] == [".venv/bin/python", "-m", "pipeline.stages.train"]:
         args = [a for a in argv[3:] if a != "-m"]
     elif argv[:3] == ["dvc", "exp", "run"]:
         args = [value for flag, value in zip(argv, argv[1:]) if flag == "-S"]
@@ -257,12 +257,16 @@ def test_text_blocks_are_checked(block):
         return
     stages = data_flow_stages(block["body"])
     assert stages, f"{block_id(block)}: a ```text block that is neither the example's output nor the data flow"
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
+    pipeline = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+    dvc = pipeline["stages"]
+    variables = {k: v for entry in pipeline.get("vars", []) if isinstance(entry, dict) for k, v in entry.items()}
     for stage in stages:
         name, _, item = stage.partition("@")
         assert name in dvc, f"{block_id(block)}: the data flow names {stage}, which is no stage of dvc.yaml"
         assert bool(item) == ("foreach" in dvc[name]), f"{block_id(block)}: {stage} and dvc.yaml's {name} disagree"
         foreach = dvc[name].get("foreach")
+        if isinstance(foreach, str) and foreach.strip("${}") in variables:  # foreach: ${var} of dvc.yaml's vars
+            foreach = variables[foreach.strip("${}")]
         if item and isinstance(foreach, (list, dict)) and not item.startswith("<"):
             assert item in foreach, f"{block_id(block)}: {stage}: {item} is not an item of {name}'s foreach"
 

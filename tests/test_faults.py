@@ -65,7 +65,7 @@ def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     """Robot, fixed step of 100, guard off: one run's policy blows up in every trial (this used to end the
     stage with 'dlogpi contains NaN or inf' and no result for any run)."""
     out = tmp_path / "run"
-    res = run(["-m", "pipeline.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
+    res = run(["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
                "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
@@ -80,7 +80,7 @@ def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     assert ev.shape[1] == 5 and np.all(np.isfinite(radius)) and np.all(np.isfinite(ev))
     # the run that stayed finite went on exactly as it does alone: the diverging run did not touch it
     alone = tmp_path / "alone"
-    res = run(["-m", "pipeline.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
+    res = run(["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
                "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", "train.runs=1",
                f"hydra.run.dir={alone}"])
     assert res.returncode == 0, res.stderr[-3000:]
@@ -219,7 +219,7 @@ def test_a_stage_given_a_corrupt_input_fails_in_one_line_naming_it(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
     (data / "initial.json").write_text('{"theta": [1.0, 2')
-    res = run(["-m", "pipeline.train", *SMOKE, f"in_dir={data}", f"out_dir={tmp_path / 'out'}"])
+    res = run(["-m", "pipeline.stages.train", *SMOKE, f"in_dir={data}", f"out_dir={tmp_path / 'out'}"])
     assert res.returncode == 1
     lines = error_lines(res)
     assert len(lines) == 1 and str(data / "initial.json") in lines[0] and "not valid JSON" in lines[0], res.stderr
@@ -239,10 +239,10 @@ def _start(args) -> subprocess.Popen:
 @pytest.mark.slow
 def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
     out = tmp_path / "run"
-    first = _start(["-m", "pipeline.train", *SMOKE, "learner.updates=40", "seed=0", f"hydra.run.dir={out}"])
+    first = _start(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=40", "seed=0", f"hydra.run.dir={out}"])
     try:
         wait_for(lambda: (out / ".hydra").exists(), 60, "the first run to start")
-        second = run(["-m", "pipeline.train", *SMOKE, "learner.updates=1", "seed=1", f"hydra.run.dir={out}"])
+        second = run(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=1", "seed=1", f"hydra.run.dir={out}"])
         assert second.returncode != 0
         assert "in use by pid" in second.stderr or "already holds a run" in second.stderr, second.stderr
     finally:
@@ -256,7 +256,7 @@ def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
 @pytest.mark.slow
 def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
     procs = [_start(args) for _ in range(2)]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
     codes = sorted(code for code, _ in results)
@@ -274,7 +274,7 @@ def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
 @pytest.mark.slow
 def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.train", "-m", "seed=0,1,2", *SMOKE, "learner.updates=3", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1,2", *SMOKE, "learner.updates=3", f"hydra.sweep.dir={sweep}"]
     proc = _start(args)
 
     def first_job_done():
@@ -289,7 +289,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     kept = (sweep / "0/history.npz").read_bytes()
     again = run(args)
     assert again.returncode != 0 and "resume=true" in again.stderr
-    changed = run(["-m", "pipeline.train", "-m", "seed=0,1,3", *SMOKE, "learner.updates=3",
+    changed = run(["-m", "pipeline.stages.train", "-m", "seed=0,1,3", *SMOKE, "learner.updates=3",
                    f"hydra.sweep.dir={sweep}", "resume=true"])
     assert changed.returncode != 0 and "was started with the overrides" in changed.stderr, changed.stderr
     resumed = run([*args, "resume=true"])
@@ -308,7 +308,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
 @pytest.mark.slow
 def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
     assert run(args).returncode == 0
     (sweep / "1/job.json").unlink()  # job 1's outputs now have no record of who wrote them
     (sweep / "1/summary.json").unlink()
@@ -319,7 +319,7 @@ def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
 
 @pytest.mark.slow
 def test_resume_is_for_sweeps_only(tmp_path):
-    res = run(["-m", "pipeline.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
+    res = run(["-m", "pipeline.stages.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
     assert res.returncode != 0 and "resume=true resumes a sweep" in res.stderr
 
 
@@ -338,7 +338,7 @@ time.sleep(600)
 @pytest.mark.parametrize("via_shell", [False, True], ids=["direct", "bash -c, as dvc runs it"])
 def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_path, via_shell):
     out = tmp_path / "run"
-    cmd = [PY, "-m", "pipeline.train", "profile=smoke", "progress=false", "workers=2", "train.runs=4",
+    cmd = [PY, "-m", "pipeline.stages.train", "profile=smoke", "progress=false", "workers=2", "train.runs=4",
            "learner.updates=300", f"hydra.run.dir={out}"]
     if via_shell:
         cmd = ["bash", "--noprofile", "--norc", "-c", " ".join(cmd)]
@@ -371,7 +371,7 @@ def _cmdline(pid: int) -> str:
 @pytest.mark.slow
 def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
     sweep = tmp_path / "sweep"
-    leader = _start(["-m", "pipeline.train", "-m", "seed=0,1,2,3", *SMOKE, "learner.updates=300",
+    leader = _start(["-m", "pipeline.stages.train", "-m", "seed=0,1,2,3", *SMOKE, "learner.updates=300",
                      "hydra/launcher=local", f"hydra.sweep.dir={sweep}"])
     try:
         wait_for(lambda: len([p for p in pids_with_parent(leader.pid) if "popen_loky" in _cmdline(p)]) == 2
@@ -395,10 +395,11 @@ def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
     ("profile=doesnotexist", "profile: no option 'doesnotexist'; options: full, smoke"),
     ("cartpole.nope=1", "cartpole.nope is not a config key"),
 ])
-@pytest.mark.parametrize("program", ["compose", "train"])
+@pytest.mark.parametrize("program", ["tools.compose", "stages.train"])
 def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stage(tmp_path, program, override, says):
     """compose printed Hydra's 57-line traceback; a stage named the option but not on its own line of options."""
-    extra = [f"--output={tmp_path / 'params.yaml'}"] if program == "compose" else [f"hydra.run.dir={tmp_path / 'r'}"]
+    extra = [f"--output={tmp_path / 'params.yaml'}"] if program == "tools.compose" \
+        else [f"hydra.run.dir={tmp_path / 'r'}"]
     res = run(["-m", f"pipeline.{program}", override, *extra], timeout=120)
     assert res.returncode == 2, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
@@ -431,7 +432,7 @@ def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where
     """It trained to the end and then died with a 20-line PermissionError traceback. Root may write into a
     chmod 0o555 folder, and os.access says yes to root for /proc, so both cases are ones that really fail."""
     out = _file_in_the_way(tmp_path) if where == "under a regular file" else Path(f"/proc/zpolicy-test-{os.getpid()}")
-    res = run(["-m", "pipeline.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
+    res = run(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
                f"hydra.run.dir={tmp_path / 'run'}"])
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
@@ -443,7 +444,7 @@ def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where
 @pytest.mark.slow
 def test_an_unwritable_hand_run_directory_is_one_line(tmp_path):
     run_dir = _file_in_the_way(tmp_path)
-    res = run(["-m", "pipeline.train", *SMOKE, f"hydra.run.dir={run_dir}"])
+    res = run(["-m", "pipeline.stages.train", *SMOKE, f"hydra.run.dir={run_dir}"])
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert lines == [f"error: run directory {run_dir} is not writable (Not a directory); choose another one with "
@@ -511,8 +512,8 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
     """It printed ~170 lines of KeyboardInterrupt tracebacks from the stage and its two workers."""
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    proc = subprocess.Popen([PY, "-m", "pipeline.train", "exp=cartpole", "variant=unreg", "profile=smoke", "workers=2",
-                             "progress=false", "cartpole.learners.unreg.updates=300", f"out_dir={out}",
+    proc = subprocess.Popen([PY, "-m", "pipeline.stages.train", "exp=cartpole", "variant=unreg", "profile=smoke",
+                             "workers=2", "progress=false", "cartpole.learners.unreg.updates=300", f"out_dir={out}",
                              f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:
@@ -560,7 +561,7 @@ def test_a_run_without_a_single_step_is_counted():
 @pytest.mark.slow
 def test_a_training_that_takes_no_step_warns_once_and_records_it(tmp_path):
     """policy.sigma=1e-12: every return is the same, so every gradient and step is 0; it said nothing."""
-    res = run(["-m", "pipeline.train", *SMOKE, "policy.sigma=1e-12", f"hydra.run.dir={tmp_path}"])
+    res = run(["-m", "pipeline.stages.train", *SMOKE, "policy.sigma=1e-12", f"hydra.run.dir={tmp_path}"])
     assert res.returncode == 0, res.stderr[-2000:]
     warnings = [line for line in res.stdout.splitlines() if "took no step" in line]
     assert len(warnings) == 1 and "run(s) 0, 1 took no step in 3 updates" in warnings[0], res.stdout

@@ -117,7 +117,7 @@ def pendulum_inputs(tmp_path_factory):
 def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    res = subprocess.run([PY, "-m", "pipeline.media", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
+    res = subprocess.run([PY, "-m", "pipeline.stages.media", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
                           f"out_dir={out}", "inverted_pendulum.media.seconds=0.4", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr
@@ -144,7 +144,7 @@ def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
 def test_render_draws_a_configured_experiments_learning_curve(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    res = subprocess.run([PY, "-m", "pipeline.render", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
+    res = subprocess.run([PY, "-m", "pipeline.stages.render", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
                           f"out_dir={out}", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
     assert res.returncode == 0, res.stderr

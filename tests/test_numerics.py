@@ -59,7 +59,7 @@ def _caller_env(extra: dict) -> dict:
 
 def _train(out: Path, env: dict) -> subprocess.Popen:
     """The smoke-size unregularised cart-pole training (2 runs x 3 updates), as a hand run into ``out``."""
-    args = [PY, "-m", "pipeline.train", "exp=cartpole", "variant=unreg", "profile=smoke", "workers=1",
+    args = [PY, "-m", "pipeline.stages.train", "exp=cartpole", "variant=unreg", "profile=smoke", "workers=1",
             "progress=false", f"out_dir={out}", f"timings={out.parent / (out.name + '-timings')}",
             f"hydra.run.dir={out.parent / (out.name + '-hydra')}"]
     return subprocess.Popen(args, cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)

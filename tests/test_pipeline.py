@@ -132,7 +132,8 @@ def config_error_runs(tmp_path_factory):
     def go(case):
         name, stage, overrides = case[:3]
         run_dir = root / name
-        return name, (run(["-m", f"pipeline.{stage}", *overrides, f"hydra.run.dir={run_dir}"], timeout=120), run_dir)
+        res = run(["-m", f"pipeline.stages.{stage}", *overrides, f"hydra.run.dir={run_dir}"], timeout=120)
+        return name, (res, run_dir)
 
     with ThreadPoolExecutor(max_workers=2) as pool:
         return dict(pool.map(go, CONFIG_ERRORS))
@@ -150,7 +151,7 @@ def test_config_error_is_one_line_naming_the_key(config_error_runs, name):
     if value is not None:
         assert value in line, f"the bad value {value!r} is not quoted in: {line}"
     # nothing the stage declares, and no timing record, was written
-    declared = importlib.import_module(f"pipeline.{stage}").OUTPUTS
+    declared = importlib.import_module(f"pipeline.stages.{stage}").OUTPUTS
     assert [n for n in (*declared, "timings.json") if (run_dir / n).exists()] == []
 
 
@@ -219,7 +220,7 @@ def broken_params_runs(tmp_path_factory):
         if how == "validate":
             return (name, how), (run(["-m", "pipeline.tools.compose", "--validate", str(path)]), None)
         out = folder / "out"
-        return (name, how), (run(["-m", "pipeline.train", "--config-dir", str(folder), "--config-name", "params",
+        return (name, how), (run(["-m", "pipeline.stages.train", "--config-dir", str(folder), "--config-name", "params",
                                   f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null",
                                   f"exp={'cartpole' if key.startswith('cartpole.') else 'robot'}",
                                   f"out_dir={out}"]), out)
@@ -252,12 +253,16 @@ def test_compose_validate_rejects_a_broken_params_file(broken_params_runs, name,
 
 
 def _interpolate(node, context):
-    """DVC's ``${name}`` / ``${item.field}`` substitution, by hand (an unknown name is a KeyError)."""
+    """DVC's ``${name}`` / ``${item.field}`` / ``${item.list[1]}`` substitution, by hand (an unknown name is a
+    KeyError, an index past the end an IndexError)."""
     if isinstance(node, str):
         def value(match):
             found = context
             for part in match.group(1).strip().split("."):
-                found = found[part]
+                name, *indices = part.split("[")
+                found = found[name]
+                for index in indices:
+                    found = found[int(index.rstrip("]"))]
             return str(found)
         return re.sub(r"\$\{([^}]+)\}", value, node)
     if isinstance(node, list):
@@ -280,8 +285,9 @@ def dvc_stages() -> dict:
             stages[name] = _interpolate(stage, variables)
             continue
         items = stage["foreach"]
-        if isinstance(items, str):  # foreach: ${key}, a list of params.yaml (DVC loads it as vars)
-            items = yaml.safe_load((ROOT / "params.yaml").read_text())[items.strip("${}")]
+        if isinstance(items, str):  # foreach: ${key}, a variable of dvc.yaml or a mapping of params.yaml
+            var = items.strip("${}")
+            items = variables[var] if var in variables else yaml.safe_load((ROOT / "params.yaml").read_text())[var]
         pairs = items.items() if isinstance(items, dict) else ((None, item) for item in items)
         for key, item in pairs:
             context = dict(variables, item=item, **({} if key is None else {"key": key}))
@@ -295,7 +301,7 @@ DVC_PYTHON = "$DVC_ROOT/.venv/bin/python"
 
 def parse_cmd(cmd: str) -> tuple[str, dict]:
     argv = shlex.split(cmd)
-    assert argv[:2] == [DVC_PYTHON, "-m"] and argv[2].startswith("pipeline."), cmd
+    assert argv[:2] == [DVC_PYTHON, "-m"] and argv[2].startswith("pipeline.stages."), cmd
     return argv[2], dict(a.split("=", 1) for a in argv[3:] if "=" in a and not a.startswith("-"))
 
 
@@ -320,10 +326,10 @@ def test_dvc_yaml_foreach_expansion_is_complete():
     """The hand expansion finds the stages DVC runs (so the tests below check all of them)."""
     assert {"demonstrate@cartpole", "demonstrate@robot", "imitate@cartpole", "imitate@robot", "train@cartpole-reg",
             "train@cartpole-unreg", "train@robot-enac", "train@robot-no_line_search", "anchor", "generalise",
-            "references", "evaluate@robot-enac", "evaluate@robot-no_line_search", "fig3", "fig4_5",
-            "report"} <= set(DVC_STAGES)
+            "references", "evaluate@robot-enac", "evaluate@robot-no_line_search", "render@cartpole", "render@robot",
+            "media@cartpole", "media@robot", "render_analysis", "report"} <= set(DVC_STAGES)
     assert not [n for n, s in DVC_STAGES.items() if "${" in json.dumps(s)], "an unexpanded ${...} is left"
-    run_modules = {parse_cmd(s["cmd"])[0].split(".", 1)[1] for s in DVC_STAGES.values()}
+    run_modules = {parse_cmd(s["cmd"])[0].removeprefix("pipeline.stages.") for s in DVC_STAGES.values()}
     assert run_modules == set(STAGE_MODULES)
 
 
@@ -472,7 +478,7 @@ def state_changes(before: dict, after: dict) -> dict:
 def hand_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("hand") / "a"
     before = repo_state()
-    res = run(["-m", "pipeline.demonstrate", "exp=cartpole", f"hydra.run.dir={run_dir}"])
+    res = run(["-m", "pipeline.stages.demonstrate", "exp=cartpole", f"hydra.run.dir={run_dir}"])
     return res, run_dir, state_changes(before, repo_state())
 
 
@@ -503,7 +509,7 @@ def test_second_run_into_the_same_dir_is_refused(hand_run):
     assert res.returncode == 0, res.stderr
     kept = {name: (run_dir / name).read_bytes() for name in files_under(run_dir) if (run_dir / name).is_file()}
     # seed=1 would change .hydra/overrides.yaml if the second run got as far as writing it
-    again = run(["-m", "pipeline.demonstrate", "exp=cartpole", "seed=1", f"hydra.run.dir={run_dir}"])
+    again = run(["-m", "pipeline.stages.demonstrate", "exp=cartpole", "seed=1", f"hydra.run.dir={run_dir}"])
     assert again.returncode != 0
     assert str(run_dir) in one_error_line(again)
     assert {name: (run_dir / name).read_bytes() for name in files_under(run_dir)
@@ -602,7 +608,7 @@ def test_shorthand_remembers_what_was_typed():
 @pytest.mark.slow
 @pytest.mark.parametrize("stage", ["train", "render"])
 def test_help_documents_the_choices_without_dumping_the_config(stage):
-    res = run(["-m", f"pipeline.{stage}", "--help"])
+    res = run(["-m", f"pipeline.stages.{stage}", "--help"])
     assert res.returncode == 0, res.stderr
     for needle in ("exp=", "variant=", "learner.", "profile=", "+sweep="):
         assert needle in res.stdout, needle
@@ -621,7 +627,7 @@ def test_help_documents_the_choices_without_dumping_the_config(stage):
 @pytest.mark.slow
 def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.train", "-m", "learner.alpha=0,0.01", "profile=smoke", "train.runs=1",
+    args = ["-m", "pipeline.stages.train", "-m", "learner.alpha=0,0.01", "profile=smoke", "train.runs=1",
             "learner.updates=1", "workers=1", "progress=false", f"hydra.sweep.dir={sweep}"]
     res = run(args)
     assert res.returncode == 0, res.stderr[-3000:]

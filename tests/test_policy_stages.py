@@ -23,7 +23,7 @@ def trained(tmp_path_factory):
     """A smoke-size hand run of the cart-pole learner and one of the robot's, in DVC mode (out_dir=)."""
     root = tmp_path_factory.mktemp("policies")
     for exp in ("cartpole", "robot"):
-        done = run(["pipeline.train", f"exp={exp}", *SMOKE, f"out_dir={root / exp}",
+        done = run(["pipeline.stages.train", f"exp={exp}", *SMOKE, f"out_dir={root / exp}",
                     f"hydra.run.dir={root / ('hydra-' + exp)}"])
         assert done.returncode == 0, done.stderr[-2000:]
     return root
@@ -47,7 +47,7 @@ def test_train_writes_every_final_policy_bit_for_bit(trained):
 @pytest.mark.slow
 def test_generalise_tests_a_policy_file_as_it_tests_the_runs(trained, tmp_path):
     policy = trained / "cartpole" / "policies" / "run_01.json"
-    done = run(["pipeline.generalise", *SMOKE, f"policy_file={policy}", f"hydra.run.dir={tmp_path / 'g'}"])
+    done = run(["pipeline.stages.generalise", *SMOKE, f"policy_file={policy}", f"hydra.run.dir={tmp_path / 'g'}"])
     assert done.returncode == 0, done.stderr[-2000:]
     alone = json.loads((tmp_path / "g" / "generalise.json").read_text())
     from hydra import compose, initialize_config_dir
@@ -68,7 +68,8 @@ def test_generalise_tests_a_policy_file_as_it_tests_the_runs(trained, tmp_path):
 @pytest.mark.slow
 def test_evaluate_tests_a_robot_policy_file(trained, tmp_path):
     policy = trained / "robot" / "policies" / "run_00.json"
-    done = run(["pipeline.evaluate", "exp=robot", *SMOKE, f"policy_file={policy}", f"hydra.run.dir={tmp_path / 'e'}"])
+    done = run(["pipeline.stages.evaluate", "exp=robot", *SMOKE, f"policy_file={policy}",
+                f"hydra.run.dir={tmp_path / 'e'}"])
     assert done.returncode == 0, done.stderr[-2000:]
     result = json.loads((tmp_path / "e" / "evaluate.json").read_text())
     assert result["policy_file"] == str(policy) and len(result["policy"]["returns"]) == 1
@@ -77,7 +78,7 @@ def test_evaluate_tests_a_robot_policy_file(trained, tmp_path):
 @pytest.mark.slow
 def test_a_policy_of_another_experiment_is_refused_in_one_line(trained, tmp_path):
     policy = trained / "robot" / "policies" / "run_00.json"
-    done = run(["pipeline.generalise", *SMOKE, f"policy_file={policy}", f"hydra.run.dir={tmp_path / 'g'}"])
+    done = run(["pipeline.stages.generalise", *SMOKE, f"policy_file={policy}", f"hydra.run.dir={tmp_path / 'g'}"])
     assert done.returncode == 1
     assert done.stderr.strip().splitlines() == [
         f"error: generalise: {policy} is a policy for experiment 'robot', this run's is 'cartpole' "

@@ -103,10 +103,10 @@ def run_all(cmds: list[str], cwd: Path = ROOT) -> dict:
 def test_the_readme_commands_are_found():
     """The extraction sees the pages' commands (so the tests below check them, not an empty list)."""
     cmds = [c["cmd"] for c in COMMANDS]
-    for expected in (".venv/bin/dvc repro fig3", ".venv/bin/dvc repro",
+    for expected in (".venv/bin/dvc repro render@cartpole", ".venv/bin/dvc repro",
                      ".venv/bin/python -m pipeline.tools.compose profile=smoke",
                      ".venv/bin/python -m pipeline.tools.compose --validate",
-                     ".venv/bin/python -m pipeline.train learner.alpha=abc",
+                     ".venv/bin/python -m pipeline.stages.train learner.alpha=abc",
                      ".venv/bin/python -m pipeline.tools.aggregate multirun/studies/regulariser --name regulariser "
                      "--out outputs/sweeps",
                      ".venv/bin/python -m pipeline.tools.study multirun/studies --out reports/studies --studies sigma"):
@@ -128,7 +128,7 @@ def test_executable_and_module_exist(cmd):
 
 @pytest.mark.slow
 def test_config_error_examples_print_what_the_readme_shows():
-    """The pages' ``$ .venv/bin/python -m pipeline.train ...`` examples: exit status 2, its line on stderr."""
+    """The pages' ``$ .venv/bin/python -m pipeline.stages.train ...`` examples: exit status 2, its line on stderr."""
     examples = [c for c in COMMANDS if "output" in c]
     assert len(examples) >= 3, examples
     results = run_all([c["cmd"] for c in examples])
@@ -142,11 +142,12 @@ def test_config_error_examples_print_what_the_readme_shows():
 def test_cheap_commands_run():
     """``compose --validate`` runs as written; the stages the pages run by hand answer ``--help``."""
     modules = sorted({shlex.split(c["cmd"])[2] for c in COMMANDS if " -m pipeline." in c["cmd"]})
-    assert {"pipeline.tools.compose", "pipeline.train", "pipeline.render", "pipeline.tools.aggregate"} <= set(modules)
-    # pipeline.train runs in the error examples above; every other module answers --help
+    assert {"pipeline.tools.compose", "pipeline.stages.train", "pipeline.stages.render",
+            "pipeline.tools.aggregate"} <= set(modules)
+    # pipeline.stages.train runs in the error examples above; every other module answers --help
     cmds = [".venv/bin/python -m pipeline.tools.compose --validate"]
     cmds += [f".venv/bin/python -m {m} --help" for m in modules
-             if m not in ("pipeline.tools.compose", "pipeline.train")]
+             if m not in ("pipeline.tools.compose", "pipeline.stages.train")]
     for cmd, res in run_all(cmds).items():
         assert res.returncode == 0, f"{cmd}: exit {res.returncode}\n{res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, f"{cmd}:\n{res.stderr[-2000:]}"
@@ -166,9 +167,9 @@ def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
 
     Every stage command must start with an interpreter that exists (none is looked up on PATH), and
     ``.venv/bin/dvc repro anchor`` -- the pages' single-stage form, on a stage that needs no
-    upstream data and takes seconds -- must run and write its output. (``dvc repro --dry fig3`` cannot
-    stand in for the pages' ``dvc repro fig3``: from nothing, DVC's dry run stops at the first stage
-    whose inputs do not exist yet.)
+    upstream data and takes seconds -- must run and write its output. (``dvc repro --dry render@cartpole``
+    cannot stand in for the pages' ``dvc repro render@cartpole``: from nothing, DVC's dry run stops at the
+    first stage whose inputs do not exist yet.)
     """
     repo = copy_of_the_repository(tmp_path / "repo")
     compose = run(".venv/bin/python -m pipeline.tools.compose profile=smoke", cwd=repo)
@@ -178,7 +179,7 @@ def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
                   "for s in Repo(\".\").index.stages: print(s.addressing, s.cmd, sep=\"\\t\")'", cwd=repo)
     assert listing.returncode == 0, listing.stderr[-2000:]
     commands = dict(line.split("\t", 1) for line in listing.stdout.splitlines() if "\t" in line)
-    assert {"anchor", "fig3", "train@cartpole-reg", "report"} <= set(commands), commands
+    assert {"anchor", "render@cartpole", "train@cartpole-reg", "report"} <= set(commands), commands
     for name, command in commands.items():
         exe = shlex.split(command)[0].replace("$DVC_ROOT", str(repo))
         assert "/" in exe, f"{name} runs {exe!r} from PATH: {command}"

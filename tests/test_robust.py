@@ -101,7 +101,7 @@ def test_cartpole_trials_from_the_generalisation_box(tmp_path):
     for override, message in [("robot.learners.enac.trial_starts=distribution", "robot.learners.enac.trial_starts"),
                               ("robot.learners.enac.perturb=0.1", "robot.learners.enac.perturb"),
                               ("cartpole.learners.reg.perturb=1.0", "cartpole.learners.reg.perturb must be")]:
-        res = subprocess.run([sys.executable, "-m", "pipeline.train", "exp=cartpole", f"in_dir={tmp_path}",
+        res = subprocess.run([sys.executable, "-m", "pipeline.stages.train", "exp=cartpole", f"in_dir={tmp_path}",
                               f"out_dir={tmp_path / 'out'}", override, f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT,
                              capture_output=True, text=True, timeout=120)
         assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr

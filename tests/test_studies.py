@@ -54,7 +54,7 @@ def test_the_estimator_arms_set_what_their_names_say():
 @pytest.mark.slow
 def test_a_two_value_one_run_study_runs_end_to_end_and_keeps_a_crashed_job(tmp_path):
     sweep = tmp_path / "studies" / "sigma"
-    done = run(["-m", "pipeline.train", "-m", "+sweep=sigma", "cartpole.policy.sigma=1,2", *TINY,
+    done = run(["-m", "pipeline.stages.train", "-m", "+sweep=sigma", "cartpole.policy.sigma=1,2", *TINY,
                 f"hydra.sweep.dir={sweep}"])
     assert done.returncode == 0, done.stderr[-3000:]
     # a third job the sweep asked for crashed before writing anything
@@ -99,8 +99,8 @@ def test_the_slurm_launcher_config_composes():
 @pytest.mark.slow
 def test_submitit_local_runs_a_two_job_sweep(tmp_path):
     sweep = tmp_path / "sweep"
-    done = run(["-m", "pipeline.train", "-m", "hydra/launcher=submitit_local", "seed=0,1", "profile=smoke", *TINY,
-                f"hydra.sweep.dir={sweep}"], timeout=600)
+    done = run(["-m", "pipeline.stages.train", "-m", "hydra/launcher=submitit_local", "seed=0,1", "profile=smoke",
+                *TINY, f"hydra.sweep.dir={sweep}"], timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
     seeds = sorted(json.loads((sweep / str(n) / "summary.json").read_text())["seed"] for n in (0, 1))
     assert seeds == [0, 1]

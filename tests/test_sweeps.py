@@ -238,7 +238,7 @@ def test_aggregate_writes_the_table_the_markdown_and_the_figure(sweep, tmp_path)
         assert (r["runs"], r["updates"], r["horizon"]) == ("3", "2", str(H))
     md = (out / "table.md").read_text()
     assert md.startswith("# Sweep `reg`") and "4 jobs, 4 ok." in md and "\n## Jobs" in md
-    assert "Launched as `python -m pipeline.train -m variant=reg cartpole.train.runs=3`." in md
+    assert "Launched as `python -m pipeline.stages.train -m variant=reg cartpole.train.runs=3`." in md
     # outputs are never overwritten silently
     with pytest.raises(FileExistsError, match="--force"):
         aggregate(sweep, "reg", tmp_path / "out")

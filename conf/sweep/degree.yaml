@@ -3,7 +3,7 @@
 # the imitation in-process). Degree 2 is a PD-like filter.
 # 5 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
-#   python -m pipeline.train -m +sweep=degree hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=degree hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

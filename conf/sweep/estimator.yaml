@@ -5,7 +5,7 @@
 # best rate, so every estimator gets the same tuning budget.
 # 9 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
-#   python -m pipeline.train -m +sweep=estimator hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=estimator hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

@@ -4,7 +4,7 @@
 # (alpha) at every alpha. `pipeline.tools.aggregate` marks bit-identical jobs in its `same_as` column.
 # 20 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
-#   python -m pipeline.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=regulariser hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

@@ -6,7 +6,7 @@
 # 20 runs: multirun/robust/best).
 # 6 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise. Run alone:
-#   python -m pipeline.train -m +sweep=robust hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=robust hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

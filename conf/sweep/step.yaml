@@ -3,7 +3,7 @@
 # robot uses (KL per trial 0.018, 0.07, 0.28: the fixed steps' KL at the first update).
 # 6 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
-#   python -m pipeline.train -m +sweep=step hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=step hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

@@ -3,7 +3,7 @@
 # paper's rule), 38 (2n) and 58.
 # 4 jobs, each 10 runs x 200 updates (the paper's length), the paper's regularised learner (`variant: reg`)
 # otherwise; results plotted against trials. Run alone:
-#   python -m pipeline.train -m +sweep=trials hydra/launcher=local workers=1 progress=false
+#   python -m pipeline.stages.train -m +sweep=trials hydra/launcher=local workers=1 progress=false
 variant: reg
 cartpole:
   train:

@@ -138,7 +138,7 @@ def _composition_error(err: Exception, overrides: list) -> str:
         if "No match in the defaults list" in text and _group_options(key):
             return (f"{key}: a config group with no default here; add one with +{key}=<option> (options: "
                     f"{', '.join(_group_options(key))})")
-        return (f"{key} is not a config key (`python -m pipeline.<stage> --help`; "
+        return (f"{key} is not a config key (`python -m pipeline.stages.<stage> --help`; "
                 "docs/configuration.md)")
     return text.split(" Config search path:", 1)[0]
 

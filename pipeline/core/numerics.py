@@ -16,7 +16,7 @@ scipy is loaded, :func:`pin` sets
   numpy refuses both at once).
 
 Whatever the caller's shell had set for these is overridden. The mechanism is this module,
-imported first by ``pipeline/__init__.py`` (``python -m pipeline.<stage>`` imports the package
+imported first by ``pipeline/__init__.py`` (``python -m pipeline.stages.<stage>`` imports the package
 before anything else, so it covers every stage command, a hand run, a sweep's workers, which
 inherit the environment, and ``tests/conftest.py``, which imports it first): one place, in the
 code that needs it, which a ``dvc.yaml`` command line or a wrapper script would spread over every

@@ -1,4 +1,4 @@
-"""Collect a Hydra sweep of ``pipeline.train`` into one table and one figure.
+"""Collect a Hydra sweep of ``pipeline.stages.train`` into one table and one figure.
 
 ``python -m pipeline.tools.aggregate multirun/sweeps/regulariser --name regulariser`` reads the
 sweep directory (``multirun.yaml`` and every job's ``.hydra/``, ``summary.json``,

@@ -1,6 +1,6 @@
 """Tool ``python -m pipeline.tools.robust`` (``make robust``): how robust the cart-pole learners' controllers are.
 
-The study of issue 22: each arm is a learner trained by ``pipeline.train`` (a sweep job of
+The study of issue 22: each arm is a learner trained by ``pipeline.stages.train`` (a sweep job of
 ``conf/sweep/robust.yaml``, or the paper's regularised learner, ``data/cartpole/train/reg``), and
 every run's final policy is measured on every axis at once:
 
@@ -53,7 +53,8 @@ def _experiment():
 def _arm_files(path: Path) -> tuple[dict, dict]:
     history, summary = path / "history.npz", path / "summary.json"
     if not history.is_file() or not summary.is_file():
-        raise FileNotFoundError(f"{path} holds no history.npz and summary.json of a training (run pipeline.train)")
+        raise FileNotFoundError(f"{path} holds no history.npz and summary.json of a training "
+                                "(run pipeline.stages.train)")
     with np.load(history) as h:
         arrays = {k: h[k] for k in h.files}
     return arrays, json.loads(summary.read_text())

@@ -1,6 +1,6 @@
 """A probe of what a pipeline stage really reads: put this folder on PYTHONPATH (tests/test_dvc_deps.py).
 
-Active only in a process started as ``python -m pipeline.<stage>`` with ``ZPOLICY_PROBE_DIR`` set.
+Active only in a process started as ``python -m pipeline.stages.<stage>`` with ``ZPOLICY_PROBE_DIR`` set.
 At exit it writes ``<ZPOLICY_PROBE_DIR>/<pid>.json``:
 
 - ``modules``: the files of every loaded module under ``zpolicy/`` and ``pipeline/``;
@@ -23,7 +23,7 @@ import sys
 
 def _stage_module():
     argv = list(getattr(sys, "orig_argv", []))
-    if "-m" in argv and argv.index("-m") + 1 < len(argv) and argv[argv.index("-m") + 1].startswith("pipeline."):
+    if "-m" in argv and argv.index("-m") + 1 < len(argv) and argv[argv.index("-m") + 1].startswith("pipeline.stages."):
         return argv
     return None
 

@@ -1,4 +1,4 @@
-# `python -m pipeline.<stage> --help`
+# `python -m pipeline.stages.<stage> --help`
 app_name: ${hydra.job.name}
 header: |
   ${hydra.help.app_name}: a stage of the zpolicy pipeline (z-policies imitated, then improved by eNAC).
@@ -25,8 +25,8 @@ template: |
     Every key must keep a value of its type and range; a mistake is one line naming the key.
 
   == Sweeps (Hydra multirun) ==
-    python -m pipeline.train -m learner.alpha=0,0.01 seed=0,1
-    python -m pipeline.train -m +sweep=regulariser|trials|sigma|degree [hydra/launcher=local workers=1]
+    python -m pipeline.stages.train -m learner.alpha=0,0.01 seed=0,1
+    python -m pipeline.stages.train -m +sweep=regulariser|trials|sigma|degree [hydra/launcher=local workers=1]
     python -m pipeline.tools.aggregate multirun/sweeps/<name> --name <name>
 
   ${hydra.help.footer}

@@ -1,5 +1,5 @@
 # SLURM clusters (optional extra: `uv sync --extra slurm`, i.e. hydra-submitit-launcher):
-# `python -m pipeline.train -m +sweep=regulariser hydra/launcher=slurm hydra.launcher.partition=<p>`.
+# `python -m pipeline.stages.train -m +sweep=regulariser hydra/launcher=slurm hydra.launcher.partition=<p>`.
 # One array task per job; every job trains its seeds on `workers` processes, so ask for as
 # many CPUs (the default workers=2). Fields: hydra_plugins.hydra_submitit_launcher.config.SlurmQueueConf.
 defaults:

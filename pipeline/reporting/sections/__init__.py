@@ -1,4 +1,4 @@
-"""The report's sections (stage ``report``, :mod:`pipeline.report` assembles them into ``REPORT.md``).
+"""The report's sections (stage ``report``, :mod:`pipeline.stages.report` assembles them into ``REPORT.md``).
 
 :mod:`~pipeline.reporting.sections.paper`: the paper's two plants (the comparison table, statistics, references,
 clips, figures, control analysis); :mod:`~pipeline.reporting.sections.configured`: every configured experiment

@@ -1,4 +1,4 @@
-"""Collect a Hydra sweep of ``pipeline.train``: discover its jobs, tabulate them, draw them.
+"""Collect a Hydra sweep of ``pipeline.stages.train``: discover its jobs, tabulate them, draw them.
 
 ``discover`` reads the sweep directory and gives every job a status, ``tables`` builds the
 per-job table and its markdown, ``figure`` draws the sweep; ``pipeline.tools.aggregate`` is the

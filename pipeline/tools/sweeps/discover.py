@@ -138,7 +138,7 @@ def sweep_command(sweep_dir: Path) -> str:
     args = [a for a in (over.get("hydra") or []) if not a.startswith(("hydra.mode=", "hydra.job.name="))]
     args += list(over.get("task") or [])
     quoted = [f"'{a}'" if any(c in a for c in " ,[]()") else a for a in args]
-    return " ".join([f"python -m pipeline.{name} -m", *quoted])
+    return " ".join([f"python -m pipeline.stages.{name} -m", *quoted])
 
 
 def job_dirs(sweep_dir: Path) -> list[tuple[int | None, Path]]:
@@ -283,7 +283,7 @@ def load(sweep_dir: Path) -> list[Job]:
     sweep_dir = Path(sweep_dir)
     if not sweep_dir.is_dir():
         raise FileNotFoundError(f"{sweep_dir} is not a directory (run a sweep first, e.g. "
-                                "`python -m pipeline.train -m +sweep=regulariser`)")
+                                "`python -m pipeline.stages.train -m +sweep=regulariser`)")
     expected = expected_jobs(sweep_dir)
     found = job_dirs(sweep_dir)
     if expected is None and not found:

@@ -1,4 +1,4 @@
-"""Stage `fig_analysis`: the control analysis's figures and ``metrics/analysis.json``.
+"""Stage `render_analysis`: the control analysis's figures and ``metrics/analysis.json``.
 
 Reads ``analysis.{json,npz}``, ``initial.json`` and ``train/<learner>/history.npz`` from
 ``in_dir``; writes into ``out_dir`` the files the experiment lists in ``analysis_figures``:
