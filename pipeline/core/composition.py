@@ -23,10 +23,7 @@ def default_variant(exp: str, argv: list) -> str | None:
     for arg in argv:
         if arg.startswith("variant=") and arg.split("=", 1)[1] not in ("", "null"):
             return arg.split("=", 1)[1]
-    from hydra import compose, initialize_config_dir
-
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=[f"exp={exp}"])
+    cfg = compose_config([f"exp={exp}"])
     names = list(cfg[exp]["learners"]) if exp in cfg and "learners" in cfg[exp] else []
     return names[0] if names else None
 
@@ -80,6 +77,10 @@ def _precheck(argv: list) -> None:
 
 def compose_config(overrides=()):
     """``conf/`` composed with ``overrides`` (Hydra's compose API: no run directory, no logging set up).
+
+    The one call of Hydra's compose API in the pipeline: every stage's check before Hydra starts, the
+    shorthand's default learner, ``python -m pipeline.tools.compose``, ``play``, ``bench`` and the studies'
+    rebuilt jobs compose ``conf/`` here.
 
     Raises
     ------
@@ -319,7 +320,8 @@ def _register_resolvers() -> None:
 
 
 def _as_typed(text: str, typed_as: dict) -> str:
-    """Name the key as the user typed it too (``learner.alpha``) when the shorthand expanded it."""
+    """Name the key as the user typed it too (``learner.alpha``) when the shorthand expanded it
+    (:func:`expand_shorthand`'s ``typed_as``): a stage's errors and ``play``'s."""
     for full, short in typed_as.items():
         if short == full or full not in text:
             continue

@@ -31,10 +31,9 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 
 from pipeline import experiments
-from pipeline.core.app import CONF, load
+from pipeline.core.app import compose_config, load
 from zpolicy.controllers import SumController
 from zpolicy.estimators import enac
 from zpolicy.learn import train
@@ -141,8 +140,7 @@ def main(argv=None) -> None:
     parser.add_argument("--overrides", nargs="*", default=[])
     args = parser.parse_args(argv)
     wall = time.perf_counter()
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        run, sections = load(compose(config_name="config", overrides=args.overrides))
+    run, sections = load(compose_config(args.overrides))
     exp = experiments.get(args.exp)(sections[args.exp], run.seed)
     _, learner = exp.learner()
     learner = replace(learner, updates=args.updates)

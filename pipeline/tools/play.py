@@ -51,7 +51,7 @@ import numpy as np
 
 from pipeline import experiments
 from pipeline.core import app
-from pipeline.core.config import ConfigError
+from pipeline.core.config import ConfigError, plain
 from zpolicy.render import render_episode, write_gif
 from zpolicy.rollout import evaluate
 
@@ -302,25 +302,11 @@ def _experiment(exp_name: str | None, job: Path | None, overrides: list):
     argv += ([f"exp={exp_name}"] if exp_name else []) + list(overrides)
     expanded, typed_as = app.expand_shorthand(argv)
     try:
-        cfg = _compose(expanded)
+        cfg = cast(dict, plain(app.compose_config(expanded)))  # a DictConfig's: a mapping
         run, sections = app.load(cfg)
     except ConfigError as err:
-        raise ConfigError(_as_typed(str(err), typed_as)) from None
+        raise ConfigError(app._as_typed(str(err), typed_as)) from None
     return run, experiments.get(run.exp)(sections[run.exp], run.seed), cfg
-
-
-def _as_typed(text: str, typed_as: dict) -> str:
-    """Name a key given in the shorthand (``learner.alpha``) as typed too."""
-    for full, short in typed_as.items():
-        if full != short and full in text:
-            return re.sub(re.escape(full) + r"(?![=\w])", f"{full} (given as {short})", text, count=1)
-    return text
-
-
-def _compose(overrides: list) -> dict:
-    from omegaconf import OmegaConf
-
-    return cast(dict, OmegaConf.to_container(app.compose_config(overrides), resolve=True))  # a DictConfig's
 
 
 def _job_overrides(job: Path) -> list:

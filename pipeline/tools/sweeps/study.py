@@ -49,18 +49,15 @@ def generalisation(job: Job) -> dict | None:
     test depends on (plant, policy, generalise) equal those the job recorded in
     ``.hydra/config.yaml``; otherwise the job's note says so and the test is not run.
     """
-    from hydra import compose, initialize_config_dir
-
     from pipeline import experiments
-    from pipeline.core.app import CONF, load
+    from pipeline.core.app import compose_config, load
 
     config = None if job.dir is None else job.dir / ".hydra" / "config.yaml"
     if config is None or not config.exists() or not job.history or "theta" not in job.history:
         return None
     recorded = cast(dict, OmegaConf.to_container(OmegaConf.load(config)))  # config.yaml is a mapping
     overrides = [o for o in job.overrides or [] if not o.startswith("hydra")]
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        cfg = compose(config_name="config", overrides=overrides)
+    cfg = compose_config(overrides)
     run, sections = load(cfg)
     composed = cast(dict, OmegaConf.to_container(cfg))[run.exp]
     changed = [k for k in ("plant", "policy", "generalise") if composed.get(k) != recorded.get(run.exp, {}).get(k)]
