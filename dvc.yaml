@@ -1,6 +1,15 @@
 # The pipeline: `dvc repro` regenerates every figure and metric from nothing.
-# Each stage is a Hydra app reading params.yaml (--config-dir . --config-name params), with
-# Hydra's run directory switched off; its folders come from here and only here (in_dir=, out_dir=).
+# Each stage is a Hydra app, the module pipeline/stages/<stage>.py, reading params.yaml (--config-dir .
+# --config-name params), with Hydra's run directory switched off; its folders come from here and only
+# here (in_dir=, out_dir=). A stage is named as its module (render@cartpole runs pipeline.stages.render
+# with exp=cartpole). The configured experiments' groups (demonstrate_model, imitate_model, train_model,
+# generalise_model, references_model, media_model, render_model) run the paper's modules over
+# params.yaml's configured (generalised, referenced), with other deps: DVC's foreach takes no per-item
+# list of deps (`deps: ${item.deps}` fails its schema, `- ${item.deps}` cannot interpolate a list), and
+# those items come from the composition of conf/ (a new plant needs no edit here), so one module runs in
+# two groups, <stage> and <stage>_model (analyse_model is a module of its own). Where the items are this
+# file's own (render, media: the vars figures and clips), an item lists its entries at the other's
+# length and the shorter repeats one, which DVC reads once (docs/layout.md, "Stage names").
 # Its deps: are exactly the files of zpolicy/ and pipeline/ it imports (at run time, lazy imports
 # included) and opens (the MJCF files), plus its data inputs; its params: exactly the keys it
 # reads. tests/test_dvc_deps.py records both in a smoke `dvc repro` and holds this file to them,

@@ -18,7 +18,8 @@ import pytest
 from hydra import compose, initialize_config_dir
 from PIL import Image
 
-from pipeline import experiments, media
+from pipeline import experiments
+from pipeline.stages import media
 from pipeline.core.app import CONF, ROOT, load
 from pipeline.core.config import ConfigError
 from pipeline.core.io import json_bytes, npz_bytes
