@@ -74,6 +74,7 @@ nav:
       - zpolicy.linearise: api/linearise.md
       - zpolicy.references: api/references.md
       - zpolicy.state_feedback: api/state_feedback.md
+      - zpolicy.gain_front: api/gain_front.md
       - zpolicy.policy_file: api/policy_file.md
       - zpolicy.demonstrators: api/demonstrators.md
       - zpolicy.streams: api/streams.md

@@ -18,6 +18,15 @@ every run's final policy is measured on every axis at once:
 - ``collapsed``: runs whose evaluation hit -H at some update (:func:`pipeline.metrics.collapsed`).
 
 The imitation, the LQR anchor and the best static gain are measured the same way where it applies.
+
+The static-gain front (:func:`front`): for each floor of ``--front-floors`` the full-state gain with
+the best return from the training start among those that succeed from at least that share of a
+coarse region-of-attraction grid (every :data:`FRONT_STRIDE`-th position and angle of the 41 x 41
+grid, a subset of it), searched between 0 and :data:`FRONT_SCALE` times the LQR anchor's gain
+(:func:`zpolicy.gain_front.region_constrained_gain`), then measured on the full grid and under 5 %
+gain errors. It is what a static state feedback that measures the velocities reaches: where the
+goals' return and region of attraction lie beyond it, the z-policies would have to beat it.
+
 Writes ``<out>/robust/{study.json, table.md, table.csv, pareto.png}`` and
 ``<metrics>/robust.json`` (numbers only).
 """
@@ -33,6 +42,9 @@ import numpy as np
 
 THRESHOLD = -62.0  # the paper's best single run (pipeline.sweeps.study)
 PERTURBATION = 0.05
+FRONT_FLOORS = (0.5, 0.7, 0.9)  # region-of-attraction floors of the static-gain front (0.9: the goal's)
+FRONT_STRIDE = 4  # the front's search grid: every 4th position and angle of the 41 x 41 grid (11 x 11)
+FRONT_SCALE = 1.5  # each gain searched between 0 and 1.5 times the LQR anchor's
 
 
 def _experiment():
@@ -138,7 +150,36 @@ def references(exp, data: Path, refs: Path) -> dict:
     return out
 
 
-def pareto_figure(arms: dict, refs: dict):
+def front(exp, data: Path, floors, seed: int = 0) -> list[dict]:
+    """The static-gain front (module docstring): one entry per floor, measured like the references."""
+    from zpolicy.gain_front import gain_front
+    from zpolicy.plants.cartpole import in_target, state_feedback_episodes
+    from zpolicy.references import gain_perturbation
+
+    if not floors:
+        return []
+    ref, grid = exp.cfg.references, exp.cfg.analyse.roa
+    K = np.asarray(json.loads((data / "anchor.json").read_text())["gain"], float).reshape(4)
+    bounds = np.column_stack([FRONT_SCALE * np.minimum(K, 0.0), FRONT_SCALE * np.maximum(K, 0.0)])
+    fine = grid.starts()
+    xs, angles = grid.positions.values()[::FRONT_STRIDE], grid.angles.values()[::FRONT_STRIDE]
+    coarse = np.array([(x, a) for a in angles for x in xs])
+    out = []
+    for point in gain_front(exp.plant, exp.start, ref.horizon, bounds, coarse, floors,
+                            region_horizon=grid.horizon, seed=seed):
+        G = point.gains.reshape(1, 4)
+        _, failed, end = state_feedback_episodes(exp.plant, G, fine, grid.horizon)
+        p = gain_perturbation(exp.plant, G, exp.start, ref.horizon, PERTURBATION, ref.draws, seed=exp.seed)
+        out.append({"floor": point.floor, "feasible": point.feasible, "gains": [float(g) for g in point.gains],
+                    "reward_final": point.return_, "search_grid": [len(xs), len(angles)],
+                    "roa_fraction_search": point.region_share,
+                    "roa_fraction": float((~failed & in_target(exp.cfg.plant, end)).mean()),
+                    "perturbation_5pct_failure": float(p.failure_fraction),
+                    "perturbation_5pct_return": float(p.median_return), "evaluations": point.evaluations})
+    return out
+
+
+def pareto_figure(arms: dict, refs: dict, static_front: list | None = None):
     """Return against region of attraction, marker area by the 5% perturbation failure share."""
     from pipeline.figures import pyplot
 
@@ -160,6 +201,12 @@ def pareto_figure(arms: dict, refs: dict):
         ax.errorbar([100 * s["roa_fraction_median"]], [s["reward_final_mean"]],
                     yerr=[[s["reward_final_mean"] - s["reward_final_ci"][0]],
                           [s["reward_final_ci"][1] - s["reward_final_mean"]]], color=f"C{i}", lw=1)
+    if static_front:
+        ax.plot([100 * f["roa_fraction"] for f in static_front], [f["reward_final"] for f in static_front],
+                ls="--", color="0.45", lw=1, marker="d", ms=5, label="best static gain at a RoA floor")
+        for f in static_front:
+            ax.annotate(f">= {100 * f['floor']:.0f} %", (100 * f["roa_fraction"], f["reward_final"]),
+                        textcoords="offset points", xytext=(-8, 7), fontsize=7, color="0.45")
     ax.set_xlabel("region of attraction, % of the 41 x 41 grid (median run)")
     ax.set_ylabel("final return from the training start (mean, 95% CI)")
     ax.set_title("Return against robustness (marker area: share failing under 5% parameter errors)", fontsize=10)
@@ -168,7 +215,7 @@ def pareto_figure(arms: dict, refs: dict):
     return fig
 
 
-def sentences(arms: dict, goals: dict) -> list[str]:
+def sentences(arms: dict, goals: dict, static_front: list | None = None) -> list[str]:
     """The study's findings, computed from the numbers."""
     out = []
     paper = arms.get("paper", {}).get("summary")
@@ -192,6 +239,31 @@ def sentences(arms: dict, goals: dict) -> list[str]:
                        f"{' (' + ', '.join(better) + ')' if better else ''}.")
     if "best" in arms:
         out.append(goal_sentence(arms["best"]["summary"]))
+    out += front_sentences(static_front or [])
+    return out
+
+
+def front_sentences(static_front: list) -> list[str]:
+    """Where the goals' return and region of attraction lie against the static-gain front."""
+    out = []
+    bound_return, bound_roa = TARGETS["reward_final_mean"][0], TARGETS["roa_fraction_median"][0]
+    for f in static_front:
+        reach = (f"returns {f['reward_final']:.0f} from the training start with a region of attraction of "
+                 f"{100 * f['roa_fraction']:.1f} % of the 41 x 41 grid (5 % gain errors fail "
+                 f"{100 * f['perturbation_5pct_failure']:.1f} %)")
+        if not f["feasible"]:
+            reach = f"was not found (the closest reached {100 * f['roa_fraction_search']:.1f} % of the search grid)"
+        out.append(f"- Static-gain front: the best full-state gain found that succeeds from at least "
+                   f"{100 * f['floor']:.0f} % of the search grid {reach}.")
+    at_goal = [f for f in static_front if f["feasible"] and f["floor"] >= bound_roa]
+    if at_goal:
+        f = min(at_goal, key=lambda f: f["floor"])
+        gap = bound_return - f["reward_final"]
+        where = (f"{gap:.1f} steps beyond what that static state feedback reaches" if gap > 0
+                 else f"within it ({-gap:.1f} steps to spare)")
+        out.append(f"- The goals' pair (return >= {bound_return:g} with a region of attraction >= "
+                   f"{100 * bound_roa:.0f} %) lies {where}: the best static gain at that floor returns "
+                   f"{f['reward_final']:.0f}, and the z-policies see positions only.")
     return out
 
 
@@ -224,7 +296,7 @@ GOALS = {"reward_final_mean": "max", "runs_all_66": "max", "roa_fraction_median"
          "perturbation_5pct_failure_median": "min", "trials_to_62_median": "min", "collapsed": "min"}
 
 
-def markdown(arms: dict, refs: dict, lines: list[str], arm_dirs: dict) -> str:
+def markdown(arms: dict, refs: dict, lines: list[str], arm_dirs: dict, static_front: list | None = None) -> str:
     head = ["# Study `robust`", "",
             "Learners that keep the controller robust (issue 22): the certified step, trials from the start box, "
             "trials on perturbed plants, and their combination, each against the paper's regularised learner. "
@@ -245,7 +317,20 @@ def markdown(arms: dict, refs: dict, lines: list[str], arm_dirs: dict) -> str:
     for name, r in refs.items():
         ref_rows.append(f"| {name} | {r['reward_final']:.1f} | {100 * r['roa_fraction']:.1f} % | "
                         f"{100 * r['perturbation_5pct_failure']:.1f} % | {r['perturbation_5pct_return']:.1f} |")
-    return "\n".join(head + rows + ref_rows + ["", "Findings:", ""] + lines + [""])
+    front_rows = []
+    if static_front:
+        nx, na = static_front[0]["search_grid"]
+        front_rows = ["", f"Static-gain front (the best full-state gain found at each region-of-attraction floor of "
+                          f"the {nx} x {na} search grid, gains between 0 and {FRONT_SCALE:g} x the LQR anchor's; "
+                          "RoA then on the full grid):", "",
+                      "| floor | found | gains K | return | RoA (41 x 41) | 5% fail | 5% return |",
+                      "|---|---|---|---|---|---|---|"]
+        for f in static_front:
+            front_rows.append(f"| {100 * f['floor']:.0f} % | {'yes' if f['feasible'] else 'no'} | "
+                              f"{', '.join(f'{g:.2f}' for g in f['gains'])} | {f['reward_final']:.1f} | "
+                              f"{100 * f['roa_fraction']:.1f} % | {100 * f['perturbation_5pct_failure']:.1f} % | "
+                              f"{f['perturbation_5pct_return']:.1f} |")
+    return "\n".join(head + rows + ref_rows + front_rows + ["", "Findings:", ""] + lines + [""])
 
 
 def main(argv=None) -> int:
@@ -259,7 +344,18 @@ def main(argv=None) -> int:
                         help="the references stage's metrics (its best static gain)")
     parser.add_argument("--out", type=Path, required=True, help="root of the study folders")
     parser.add_argument("--metrics", type=Path, required=True, help="folder of robust.json")
+    parser.add_argument("--front-floors", default=",".join(f"{f:g}" for f in FRONT_FLOORS), metavar="F,F,...",
+                        help="region-of-attraction floors of the static-gain front, shares in [0, 1] "
+                             "(default %(default)s; '' for none)")
     args = parser.parse_args(argv)
+    try:
+        floors = [float(f) for f in args.front_floors.split(",") if f.strip()]
+    except ValueError:
+        floors = [-1.0]
+    if any(not 0.0 <= f <= 1.0 for f in floors):
+        print(f"error: --front-floors must be shares in [0, 1] separated by commas, got {args.front_floors!r}",
+              file=sys.stderr)
+        return 2
     arm_dirs = {}
     for spec in args.arm:
         name, sep, folder = spec.partition("=")
@@ -283,18 +379,22 @@ def main(argv=None) -> int:
             print(f"measuring arm {name} ({arm_dirs[name]}, {history['theta'].shape[0]} runs)", file=sys.stderr)
             arms[name] = measure_arm(exp, history, summary)
         refs = references(exp, args.data, args.references)
+        if floors:
+            print(f"searching the static-gain front at floors {floors}", file=sys.stderr)
+        static_front = front(exp, args.data, floors, seed=exp.seed)
     except (FileNotFoundError, ValueError, KeyError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 1
     out = args.out / "robust"
     out.mkdir(parents=True, exist_ok=True)
-    lines = sentences(arms, GOALS)
-    (out / "study.json").write_text(json.dumps({"arms": arms, "references": refs, "dirs": arm_dirs}, indent=1) + "\n")
-    (out / "table.md").write_text(markdown(arms, refs, lines, arm_dirs))
+    lines = sentences(arms, GOALS, static_front)
+    (out / "study.json").write_text(json.dumps({"arms": arms, "references": refs, "front": static_front,
+                                                "dirs": arm_dirs}, indent=1) + "\n")
+    (out / "table.md").write_text(markdown(arms, refs, lines, arm_dirs, static_front))
     import pandas as pd
 
     pd.DataFrame({n: a["summary"] for n, a in arms.items()}).T.to_csv(out / "table.csv")
-    fig = pareto_figure(arms, refs)
+    fig = pareto_figure(arms, refs, static_front)
     fig.savefig(out / "pareto.png", dpi=110, metadata={"Software": None})
     from pipeline.io import check_metrics
 

@@ -55,3 +55,37 @@ def test_the_goal_sentence_gives_the_distance_to_each_missed_goal():
     assert ("reward_final_mean -60 (>= -51.7, 8.3 short)" in text
             and "trials_to_62_median 1200 (<= 1000, 200 short)" in text)
     assert "runs_all_66 20 (>= 20)" in text
+
+
+def _front_point(floor, ret, roa, feasible=True):
+    return {"floor": floor, "feasible": feasible, "gains": [-30.0, -110.0, -25.0, -38.0], "reward_final": ret,
+            "search_grid": [11, 11], "roa_fraction_search": roa, "roa_fraction": roa,
+            "perturbation_5pct_failure": 0.02, "perturbation_5pct_return": -57.0, "evaluations": 10}
+
+
+def test_front_sentences_place_the_goals_against_the_static_gain_front():
+    from pipeline.robust import front_sentences
+
+    beyond = front_sentences([_front_point(0.5, -52.0, 0.55), _front_point(0.9, -56.0, 0.908)])
+    assert beyond[0].startswith("- Static-gain front: the best full-state gain found that succeeds from at least 50 %")
+    assert "returns -56 from the training start with a region of attraction of 90.8 %" in beyond[1]
+    assert "lies 4.3 steps beyond what that static state feedback reaches" in beyond[2]
+    within = front_sentences([_front_point(0.9, -50.0, 0.93)])
+    assert "lies within it (1.7 steps to spare)" in within[-1]
+    missing = front_sentences([_front_point(0.9, -500.0, 0.6, feasible=False)])
+    assert len(missing) == 1 and "was not found (the closest reached 60.0 % of the search grid)" in missing[0]
+    arms = {"paper": _arm(-51.7, 17, 0.46, 0.355, 2102, 0, runs=20)}
+    text = markdown(arms, {}, [], {"paper": "d"}, [_front_point(0.9, -56.0, 0.908)])
+    assert "| 90 % | yes | -30.00, -110.00, -25.00, -38.00 | -56.0 | 90.8 % | 2.0 % | -57.0 |" in text
+    assert "the 11 x 11 search grid" in text
+
+
+@pytest.mark.parametrize("floors", ["1.5", "0.5,x", "-0.1"])
+def test_bad_front_floors_are_one_line(floors, tmp_path):
+    res = subprocess.run([sys.executable, "-m", "pipeline.robust", "--arm", "paper=data/cartpole/train/reg",
+                          "--front-floors", floors, "--out", str(tmp_path / "out"), "--metrics", str(tmp_path / "m"),
+                          "--data", str(ROOT / "data" / "cartpole"), "--references", str(tmp_path / "r.json")],
+                         cwd=ROOT, capture_output=True, text=True, timeout=120)
+    assert res.returncode == 2 and "--front-floors must be shares in [0, 1]" in res.stderr, res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
+    assert not (tmp_path / "out").exists()

@@ -74,7 +74,7 @@ def robust_section(root, unregularised: dict) -> list:
              "halved until the new policy's linearised closed loop has spectral radius <= rho_max), trials from the "
              "66-start box, trials on plants with perturbed pole length and masses, and their combination; every "
              "run's final policy measured on every axis (`pipeline/robust.py`).", ""]
-            + sentences(study["arms"], GOALS) + collapse
+            + sentences(study["arms"], GOALS, study.get("front")) + collapse
             + ["", "![return against robustness](studies/robust/pareto.png)", "",
                "Every arm and the references: [studies/robust/table.md](studies/robust/table.md).", ""])
 
