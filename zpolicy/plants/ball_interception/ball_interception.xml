@@ -67,17 +67,19 @@
     <light name="sun" directional="true" pos="0 0 5" dir="0.2 0.3 -1" diffuse="0.6 0.6 0.6"
            castshadow="false"/>
     <geom name="floor" type="plane" size="0 0 0.05" contype="1" conaffinity="1" condim="3"
-          friction="0.8 0.005 0.006" rgba="0.2 0.5 0.2 1"/>
+          friction="0.8 0.005 0.006" rgba="0.25 0.5 0.25 1"/>
     <body name="robot" pos="0 0 0">
       <joint name="robot_x" type="slide" axis="1 0 0"/>
       <joint name="robot_y" type="slide" axis="0 1 0"/>
       <joint name="robot_yaw" type="hinge" axis="0 0 1"/>
       <!-- uniform box 0.40 x 0.50 x 0.80 m of 30 kg -->
       <inertial pos="0 0 0.4" mass="30" diaginertia="2.225 2.0 1.025"/>
-      <camera name="track" mode="trackcom" pos="0.8 -3.4 1.8" xyaxes="0.996 -0.088 0 0.037 0.423 0.905"/>
+      <!-- the clips' view: the front (bumper, arms, rollers) from the right, far enough to hold the ball's start
+           2.33 m ahead; a light chassis, blue rollers and the orange ball stand out on the green floor -->
+      <camera name="track" mode="trackcom" pos="1.9 -3.3 1.9" xyaxes="0.972 0.236 0 -0.103 0.425 0.899"/>
       <light name="spot" mode="trackcom" pos="-1 -1.5 3" dir="0.5 0.5 -1" cutoff="60" diffuse="0.4 0.4 0.4"/>
       <geom name="chassis" type="box" size="0.2 0.25 0.38" pos="0 0 0.42" contype="2" conaffinity="2"
-            priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.2 0.2 0.2 1"/>
+            priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.82 0.84 0.88 1"/>
       <geom name="bumper" type="box" size="0.01 0.13 0.06" pos="0.21 0 0.11" contype="2" conaffinity="2"
             priority="2" condim="3" friction="0.5 0.005 0.0001" solref="0.02 0.2" rgba="0.8 0.1 0.1 1"/>
       <geom name="arm_left" type="box" size="0.035 0.02 0.06" pos="0.255 0.15 0.11" contype="2"
@@ -92,13 +94,13 @@
         <joint name="arm_left_press" type="slide" axis="1 0 0" stiffness="7500" springref="0.004" damping="55"/>
         <joint name="roller_left" type="hinge" axis="0 0 1" armature="0.0001"/>
         <geom name="roller_left" type="capsule" size="0.03 0.015" contype="0" conaffinity="0" mass="0.1"
-              rgba="0.15 0.15 0.6 1"/>
+              rgba="0.1 0.45 1 1"/>
       </body>
       <body name="roller_right" pos="0.25579 -0.06227 0.20687" quat="0.68965 -0.54334 0.15613 0.45253">
         <joint name="arm_right_press" type="slide" axis="1 0 0" stiffness="7500" springref="0.004" damping="55"/>
         <joint name="roller_right" type="hinge" axis="0 0 1" armature="0.0001"/>
         <geom name="roller_right" type="capsule" size="0.03 0.015" contype="0" conaffinity="0" mass="0.1"
-              rgba="0.15 0.15 0.6 1"/>
+              rgba="0.1 0.45 1 1"/>
       </body>
     </body>
     <body name="ball" pos="2.33 0 0.11">
