@@ -1,13 +1,20 @@
-"""Every public function and method of zpolicy is annotated (issue: "`py.typed`; public functions annotated").
+"""The library's annotation rule (issue: "`py.typed`; public functions annotated"), and what mypy does not check.
 
-``zpolicy/py.typed`` tells type checkers to trust the library's annotations, so the public API has to carry them.
-Public means: a function or class defined in a module whose dotted name has no part starting with ``_``, whose own
-name has no leading underscore; for a class, its methods without a leading underscore (properties, static and class
-methods, Protocol methods included) plus ``__init__`` and ``__call__``. Every parameter except the bound
-``self``/``cls`` must be annotated (``*args``/``**kwargs`` too), and so must the return (``__init__`` may leave it
-out). ``typing.get_type_hints`` must resolve every annotation of those functions and of the public classes (dataclass
-fields, Protocol attributes), which catches typos and missing imports in the string annotations that
-``from __future__ import annotations`` makes. No type checker is run (no new dependency): an ``inspect`` check only.
+``zpolicy/py.typed`` tells type checkers to trust the library's annotations. The rule is mypy's: the
+``[[tool.mypy.overrides]]`` for ``zpolicy`` in ``pyproject.toml`` sets ``disallow_untyped_defs`` and
+``disallow_incomplete_defs``, so ``make lint`` (run by ``.ci/run``) fails on any function of the library, public or
+private, with a parameter or the return unannotated, and on a name in an annotation that it cannot resolve.
+:func:`test_mypy_requires_every_library_function_annotated` keeps the rule from being removed or loosened silently.
+
+mypy does not evaluate annotations; ``typing.get_type_hints`` does, at runtime (``pipeline/config.py`` calls it on
+the library's dataclasses, which are the config sections' schemas). mypy sees the packages without type information
+(``ignore_missing_imports``: mujoco, scipy, python-control) as ``Any``, so a typo such as ``mujoco.MjModle`` passes
+it, and an annotation can be valid in the stubs yet fail at runtime (``multiprocessing.queues.Queue[int]``: generic in
+the stubs only). :func:`test_every_public_annotation_resolves` evaluates every annotation of the public API: the
+functions and classes defined in a module whose dotted name has no part starting with ``_``, whose own name has no
+leading underscore; of a class, its own annotations (dataclass fields, Protocol attributes) and its methods without a
+leading underscore (properties, static and class methods, Protocol methods included) plus ``__init__`` and
+``__call__``. A name that a module imports only under ``if TYPE_CHECKING:`` resolves when that import works.
 """
 
 from __future__ import annotations
@@ -16,15 +23,16 @@ import ast
 import importlib
 import inspect
 import pkgutil
+import re
 import sys
+import tomllib
 import typing
 from collections.abc import Callable, Iterator
 from types import ModuleType
 
-import zpolicy
+from conftest import ROOT
 
-# Modules skipped while they are being rewritten (a temporary allow-list; empty means every module is checked).
-PENDING: set[str] = set()  # modules skipped while being rewritten (none now)
+import zpolicy
 
 PUBLIC_DUNDERS = {"__init__", "__call__"}
 
@@ -40,8 +48,6 @@ def _public_modules() -> Iterator[ModuleType]:
         if not any(part.startswith("_") for part in info.name.split(".")):
             names.append(info.name)
     for name in names:
-        if name in PENDING:
-            continue
         try:
             yield importlib.import_module(name)
         except ModuleNotFoundError as error:
@@ -79,7 +85,7 @@ def _methods(cls: type) -> Iterator[tuple[str, Callable[..., object], bool]]:
 
 
 def _public_callables() -> Iterator[tuple[str, Callable[..., object], bool, ModuleType]]:
-    """(qualified name, function, whether its first parameter is bound, its module), public API outside PENDING."""
+    """(qualified name, function, whether its first parameter is bound, its module) of the public API."""
     for module in _public_modules():
         for name, obj in _public_classes_and_functions(module):
             if inspect.isclass(obj):
@@ -89,32 +95,21 @@ def _public_callables() -> Iterator[tuple[str, Callable[..., object], bool, Modu
                 yield f"{module.__name__}.{name}", obj, False, module
 
 
-def _missing(func: Callable[..., object], bound: bool, name: str) -> list[str]:
-    """The parameters of ``func`` without an annotation, and ``"return"`` if the return has none."""
-    signature = inspect.signature(func)
-    params = list(signature.parameters.values())
-    if bound:
-        params = params[1:]
-    missing = [p.name for p in params if p.annotation is inspect.Parameter.empty]
-    if signature.return_annotation is inspect.Signature.empty and not name.endswith(".__init__"):
-        missing.append("return")
-    return missing
-
-
 def _is_type_checking(test: ast.expr) -> bool:
     return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
         isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING")
 
 
 def _type_checking_namespace(module: ModuleType) -> dict[str, object]:
-    """The names ``module`` imports only under ``if TYPE_CHECKING:`` (at its top level), imported here.
+    """The names ``module`` defines only under ``if TYPE_CHECKING:`` (at its top level): imports, type aliases.
 
     get_type_hints evaluates annotations in the module's globals, where these names are absent; with them as the
     local namespace an annotation resolves exactly when the module really imports what it names. Each statement runs
-    alone, so an optional extra that is not installed leaves out only its own names.
+    alone, on a copy of the module's globals (an alias there names the module's classes; relative imports need
+    ``__package__``), so an optional extra that is not installed leaves out only its own names.
     """
     namespace: dict[str, object] = {}
-    context = {"__name__": module.__name__, "__package__": module.__package__}  # for relative imports
+    context = vars(module)
     for node in ast.parse(inspect.getsource(module)).body:
         if isinstance(node, ast.If) and _is_type_checking(node.test):
             for statement in node.body:
@@ -145,16 +140,6 @@ def test_the_public_api_is_found() -> None:
     assert expected <= names, sorted(expected - names)
     assert "zpolicy.plants.base.Plant.__init__" not in names, "typing.Protocol's own __init__ is not the API"
     assert not [name for name in names if name.split(".")[1] == "_files"], "private modules are not public API"
-    assert not [name for name in names if any(name.startswith(module + ".") for module in PENDING)]
-
-
-def test_every_public_function_and_method_is_annotated() -> None:
-    unannotated = []
-    for name, func, bound, _ in _public_callables():
-        missing = _missing(func, bound, name)
-        if missing:
-            unannotated.append(f"{name}: {', '.join(missing)}")
-    assert not unannotated, "unannotated public API (parameters, or 'return'):\n  " + "\n  ".join(unannotated)
 
 
 def test_every_public_annotation_resolves() -> None:
@@ -177,3 +162,36 @@ def test_every_public_annotation_resolves() -> None:
         except Exception as error:  # e.g. TypeError for an expression that is not a type
             broken.append(f"{name}: {type(error).__name__}: {error}")
     assert not broken, "annotations that typing.get_type_hints cannot resolve:\n  " + "\n  ".join(broken)
+
+
+# The options of the rule; mypy's own defaults are False, so a missing key is the rule removed.
+RULE = ("disallow_untyped_defs", "disallow_incomplete_defs")
+
+
+def _is_library(pattern: str) -> bool:
+    return pattern == "zpolicy" or pattern.startswith("zpolicy.")
+
+
+def test_mypy_requires_every_library_function_annotated() -> None:
+    mypy = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["mypy"]
+    assert "zpolicy" in mypy["files"], "make lint runs mypy on [tool.mypy]'s files; the library must be one"
+    overrides = mypy.get("overrides", [])
+    rule = [o for o in overrides if {"zpolicy", "zpolicy.*"} <= set(o["module"])]
+    assert len(rule) == 1, "pyproject.toml needs one [[tool.mypy.overrides]] for module = [\"zpolicy\", \"zpolicy.*\"]"
+    assert all(rule[0].get(option) is True for option in RULE), f"the zpolicy override must set {' and '.join(RULE)}"
+    # Nothing turns it off for part of the library: a more specific override, or an inline ``# mypy:`` comment.
+    for override in overrides:
+        modules = [override["module"]] if isinstance(override["module"], str) else override["module"]
+        if any(_is_library(m) for m in modules):
+            assert not override.get("ignore_errors") and all(override.get(o, True) is True for o in RULE), override
+    inline = [f"{path.relative_to(ROOT)}:{n}" for path in sorted((ROOT / "zpolicy").rglob("*.py"))
+              for n, line in enumerate(path.read_text().splitlines(), 1)
+              if re.match(r"\s*#\s*mypy:", line) or "no-untyped-def" in line]
+    assert not inline, f"inline mypy configuration or a no-untyped-def ignore in the library: {inline}"
+
+
+def test_make_lint_runs_mypy_and_ci_runs_make_lint() -> None:
+    recipe = re.search(r"^lint:.*\n((?:\t.*\n)+)", (ROOT / "Makefile").read_text(), re.M)
+    assert recipe and re.search(r"^\t\$\(BIN\)/mypy\s*$", recipe.group(1), re.M), \
+        "make lint must run mypy with [tool.mypy]'s files (no file arguments)"
+    assert re.search(r"^make lint\b", (ROOT / ".ci" / "run").read_text(), re.M), ".ci/run must run make lint"

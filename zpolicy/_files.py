@@ -7,7 +7,7 @@ import threading
 from pathlib import Path
 
 
-def atomic_write(path, data: bytes) -> Path:
+def atomic_write(path: str | os.PathLike[str], data: bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file beside it and ``os.replace``.
 
     A reader (or a killed writer) sees the old file or the whole new one, never a part, and a

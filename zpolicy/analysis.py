@@ -44,7 +44,7 @@ __all__ = [
 SCAN = np.geomspace(1e-4, 1e6, 801)
 
 
-def _check_theta(controller: SumController, theta) -> np.ndarray:
+def _check_theta(controller: SumController, theta: ArrayLike) -> np.ndarray:
     theta = np.asarray(theta, dtype=float)
     if theta.shape != (controller.n_params,):
         raise ValueError(f"theta must have shape ({controller.n_params},), got {theta.shape}")

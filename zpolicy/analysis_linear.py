@@ -158,7 +158,7 @@ def linearise_model_plant(plant: ModelPlant, eps: float = 1e-6, method: str = "a
                       outputs=list(plant.params.inputs))
 
 
-def _check_dt(dt) -> float:
+def _check_dt(dt: float) -> float:
     # cast: numpy's isscalar is typed a TypeGuard, which would narrow the float to numpy's scalars
     if isinstance(dt, bool) or not (np.isscalar(cast(float, dt)) and np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a sampling time > 0 (a discrete-time system), got {dt!r}")
@@ -200,7 +200,7 @@ def policy_ss(controller: SumController, theta: ArrayLike, dt: float) -> control
     return control.series(stacked, total)
 
 
-def _check_plant(plant_ss, n_inputs: int):
+def _check_plant(plant_ss: control.StateSpace, n_inputs: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     import control
 
     if not isinstance(plant_ss, control.StateSpace):
@@ -243,7 +243,8 @@ def closed_loop(plant_ss: control.StateSpace, controller: SumController, theta: 
     return control.feedback(plant_ss, policy_ss(controller, theta, dt), sign=-1)
 
 
-def _controller_matrices(controller: SumController, thetas: np.ndarray):
+def _controller_matrices(controller: SumController,
+                         thetas: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Transposed direct form II of every filter (the state machine of ``BatchedFilter``), stacked.
 
     Returns Ac (N, nc, nc), Bc (N, nc, k), Cc (nc,), Dc (N, k) for thetas (N, n_params).

@@ -11,6 +11,8 @@ from .analysis_linear import _check_plant, policy_ss
 from .controllers import SumController
 
 if TYPE_CHECKING:  # python-control is slow to import (so is scipy.optimize): the functions import them when called
+    from collections.abc import Callable
+
     import control
 
 __all__ = ["loop_gain", "loop_margins", "lqr_loop_margins", "margins_of_loop"]
@@ -39,14 +41,14 @@ def _frequency_grid(dt: float) -> np.ndarray:
     return w[(w > 0) & (w < nyquist)]
 
 
-def _response(A, B, C, D, z) -> np.ndarray:
+def _response(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, z: np.ndarray) -> np.ndarray:
     """C (zI - A)^-1 B + D of a SISO system at the points z (shape (N,)), batched."""
     eye = np.eye(A.shape[0])
     x = np.linalg.solve(z[:, None, None] * eye - A, np.broadcast_to(B, (z.size,) + B.shape))
     return (C @ x)[:, 0, 0] + D[0, 0]
 
 
-def _real_point(A, B, C, D, z: float) -> complex:
+def _real_point(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, z: float) -> complex:
     """L at z = +-1 (real there), inf at a pole of L."""
     try:
         return complex(_response(A, B, C, D, np.array([z + 0.0j]))[0].real)
@@ -54,7 +56,7 @@ def _real_point(A, B, C, D, z: float) -> complex:
         return complex(np.inf)
 
 
-def _roots(f, w: np.ndarray, values: np.ndarray) -> np.ndarray:
+def _roots(f: Callable[[float], float], w: np.ndarray, values: np.ndarray) -> np.ndarray:
     """Refined zeros of f between grid points where ``values`` (f on the grid) changes sign."""
     from scipy import optimize
 
@@ -124,7 +126,7 @@ def margins_of_loop(L: control.StateSpace | control.TransferFunction) -> dict:
     if A.size == 0:  # a static gain
         A, B, C = np.zeros((1, 1)), np.zeros((1, 1)), np.zeros((1, 1))
 
-    def at(w):
+    def at(w: ArrayLike) -> np.ndarray:
         return _response(A, B, C, D, np.exp(1j * np.atleast_1d(w) * dt))
 
     w = _frequency_grid(dt)

@@ -53,7 +53,7 @@ class Certified:
     ok: bool
 
 
-def _disk(plant_ss, controller, theta) -> float:
+def _disk(plant_ss: control.StateSpace, controller: SumController, theta: np.ndarray) -> float:
     try:
         return float(loop_margins(plant_ss, controller, theta)["disk_margin_alpha"])
     except (ValueError, np.linalg.LinAlgError):  # an unstable loop has no disk margin

@@ -40,7 +40,7 @@ class SumController:
     sigma: float
     mode: str = "output"
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         degrees = tuple(self.degrees)
         if not degrees:
             raise ValueError("degrees must name at least one z-policy")

@@ -49,7 +49,7 @@ def pd_controllers(dt: float, gains: Sequence[Sequence[float]]) -> tuple[SumCont
     if not gains or any(len(g) != 2 or not np.all(np.isfinite(g)) for g in gains):
         raise ValueError(f"gains must be one finite (kp, kd) pair per input, got {gains!r}")
 
-    def law(k, kd):
+    def law(k: float, kd: float) -> list[float]:
         # u = -(k + kd/dt) e(t) + (kd/dt) e(t-1): theta = [w_e(t-1), w_e(t), w_u(t-1)]
         return [kd / dt, -(k + kd / dt), 0.0]
 

@@ -117,7 +117,7 @@ class _Overflow:
     def __init__(self, estimator: str, dlogpi: np.ndarray, rewards: np.ndarray):
         self.estimator, self.dlogpi, self.rewards = estimator, dlogpi, rewards
 
-    def check(self, what: str, value) -> None:
+    def check(self, what: str, value: ArrayLike) -> None:
         if np.all(np.isfinite(value)):
             return
         with np.errstate(over="ignore", invalid="ignore"):
@@ -315,7 +315,8 @@ def enac(dlogpi: ArrayLike, rewards: ArrayLike, *, baseline: str = "constant", a
         return _enac(dlogpi, rewards, baseline, alpha, regulariser, overflow)
 
 
-def _enac(dlogpi, rewards, baseline, alpha, regulariser, overflow) -> ENACResult:
+def _enac(dlogpi: np.ndarray, rewards: np.ndarray, baseline: str, alpha: float, regulariser: str,
+          overflow: _Overflow) -> ENACResult:
     m, horizon, d = dlogpi.shape
     if baseline == "constant":
         psi = dlogpi.sum(axis=1)  # (m, d)

@@ -48,7 +48,8 @@ class ImitationResult:
     spectral_radius: float
 
 
-def _segments(e, a):
+def _segments(e: ArrayLike | Sequence[ArrayLike],
+              a: ArrayLike | Sequence[ArrayLike]) -> list[tuple[np.ndarray, np.ndarray]]:
     if isinstance(e, (list, tuple)) or isinstance(a, (list, tuple)):
         if not isinstance(e, (list, tuple)) or not isinstance(a, (list, tuple)):
             raise ValueError("e and a must both be arrays or both be lists of segments")

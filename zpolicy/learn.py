@@ -41,6 +41,9 @@ from .step_rules import propose_step
 if TYPE_CHECKING:  # python-control (slow to import) is only named in annotations here
     import control
 
+    from .plants.base import PlantBatch
+    from .rollout import Episodes
+
 # LearnerConfig (the settings, validated once), the history records (zpolicy.history) and the step rule
 # (zpolicy.step_rules) live in their own modules and are part of this API.
 __all__ = ["SKIPPED", "is_skipped", "LearnerConfig", "GuardEvent", "Estimate", "History", "seed_streams",
@@ -83,7 +86,8 @@ def _summed(cfg: LearnerConfig) -> bool:
     return cfg.estimator == "reinforce" or cfg.baseline == "constant"
 
 
-def _robust_estimate(cfg: LearnerConfig, controller, theta, ep, trials, psi=None):
+def _robust_estimate(cfg: LearnerConfig, controller: SumController, theta: np.ndarray, ep: Episodes, trials: slice,
+                     psi: np.ndarray | None = None) -> tuple[Estimate | str, int]:
     """The update's estimate from the exploring trials that stayed finite.
 
     ``psi`` (n_trials, n_params), when given, is the trials' summed scores
@@ -116,7 +120,7 @@ def _robust_estimate(cfg: LearnerConfig, controller, theta, ep, trials, psi=None
         return SKIPPED_OVERFLOW, excluded
 
 
-def _tile(a, reps):
+def _tile(a: ArrayLike, reps: int) -> np.ndarray:
     return np.repeat(np.asarray(a, float)[None], reps, axis=0)
 
 
@@ -251,7 +255,7 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
         radii = controller.spectral_radius(thetas)
         psi = None
         if k < U and _summed(cfg):
-            def trials_of(a):
+            def trials_of(a: np.ndarray) -> np.ndarray:
                 return a.reshape((S, per_seed) + a.shape[1:])[:, :T]
 
             with np.errstate(over="ignore", invalid="ignore"):  # non-finite sums are excluded below
@@ -292,8 +296,9 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
             break
         scales = np.ones(S)
         if cfg.step_rule == "line_search":
-            scales, hist["search_steps"][:, k] = _line_search(plant, controller, search_batch, thetas, grads, quads,
-                                                              start, cfg, streams, trial_starts)
+            # cast: search_batch is made above whenever step_rule is "line_search" (and U > 0, since k < U here)
+            scales, hist["search_steps"][:, k] = _line_search(plant, controller, cast("PlantBatch", search_batch),
+                                                              thetas, grads, quads, start, cfg, streams, trial_starts)
         for i in range(S):
             if grads[i] is None:
                 continue  # skipped: theta stays, step 0
@@ -316,14 +321,17 @@ def train(plant: Plant, controller: SumController, theta0: ArrayLike, start: Arr
     return History(**hist)
 
 
-def _drawn(trial_starts, rng, n: int, start: np.ndarray) -> np.ndarray:
+def _drawn(trial_starts: StartSampler, rng: np.random.Generator, n: int, start: np.ndarray) -> np.ndarray:
     rows = np.asarray(trial_starts(rng, n), dtype=float)
     if rows.shape != (n,) + start.shape:
         raise ValueError(f"trial_starts returned shape {rows.shape}, expected {(n,) + start.shape} (rows like start)")
     return rows
 
 
-def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, streams, trial_starts=None):
+def _line_search(plant: Plant, controller: SumController, batch: PlantBatch, thetas: np.ndarray,
+                 grads: list[Any], quads: list[float], start: np.ndarray, cfg: LearnerConfig,
+                 streams: list[dict[str, np.random.Generator]],
+                 trial_starts: StartSampler | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The paper's "three gradients" step-size rule: best mean return among scaled steps.
 
     Returns the scale kept per run, (S,), and the control steps its rollouts simulated per run, (S,).
@@ -342,7 +350,8 @@ def _line_search(plant, controller, batch, thetas, grads, quads, start, cfg, str
         block = slice(i * C * L, (i + 1) * C * L)
         noise[block] = controller.sigma * st["search"].standard_normal((C * L, H, controller.n_noise))
         sensor_parts.append(plant.sample_sensor_noise(st["search"], C * L, H))
-    sensor = None if sensor_parts[0] is None else np.concatenate(sensor_parts, axis=0)
+    # cast: a plant's sensor noise is all or none (as in train), so no part is None past the first's test
+    sensor = None if sensor_parts[0] is None else np.concatenate(cast("list[np.ndarray]", sensor_parts), axis=0)
     starts = _tile(start, S * C * L)
     if trial_starts is not None:
         starts = np.concatenate([_drawn(trial_starts, st["starts"], C * L, start) for st in streams])

@@ -118,15 +118,15 @@ class LearnerConfig:
     trial_starts: str = "point"
     perturb: float = 0.0
 
-    def __post_init__(self):
-        def need(ok, name, what):
+    def __post_init__(self) -> None:
+        def need(ok: bool | np.bool_, name: str, what: str) -> None:
             if not ok:
                 raise ValueError(f"{name} must be {what}, got {getattr(self, name)!r}")
 
-        def number(v):
+        def number(v: object) -> bool:
             return isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool)
 
-        def finite(name):
+        def finite(name: str) -> bool | np.bool_:
             return number(getattr(self, name)) and np.isfinite(getattr(self, name))
 
         for name in ("trials_per_update", "updates", "horizon", "guard_halvings", "line_search_trials",

@@ -13,6 +13,10 @@ import os
 import sys
 import threading
 import time
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from typing import NoReturn
 
 __all__ = ["watch_parent"]
 
@@ -40,7 +44,7 @@ def watch_parent(parent: int | None = None, interval: float = 0.5) -> None:
         if parent == 1:
             return
 
-    def stop():
+    def stop() -> NoReturn:
         try:
             sys.stderr.write(f"zpolicy: process {os.getpid()}: parent {parent} ended; stopping\n")
             sys.stderr.flush()
@@ -50,7 +54,7 @@ def watch_parent(parent: int | None = None, interval: float = 0.5) -> None:
     if os.getppid() != parent:
         stop()
 
-    def poll():
+    def poll() -> None:
         while True:
             time.sleep(interval)
             if os.getppid() != parent:

@@ -55,14 +55,14 @@ def _check(model: mujoco.MjModel, actuator: int, substeps: int, eps: float) -> N
                              f"[{low}, {high}], got {eps}")
 
 
-def _set(model, data, qpos, qvel, ctrl) -> None:
+def _set(model: mujoco.MjModel, data: mujoco.MjData, qpos: ArrayLike, qvel: ArrayLike, ctrl: ArrayLike) -> None:
     mujoco.mj_resetData(model, data)
     data.qpos[:] = qpos
     data.qvel[:] = qvel
     data.ctrl[:] = ctrl
 
 
-def _tangent(model, qpos_ref, qpos, qvel) -> np.ndarray:
+def _tangent(model: mujoco.MjModel, qpos_ref: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
     dq = np.zeros(model.nv)
     mujoco.mj_differentiatePos(model, dq, 1.0, qpos_ref, qpos)
     return np.concatenate([dq, qvel])
@@ -136,7 +136,7 @@ def step_jacobians(model: mujoco.MjModel, actuator: int, substeps: int, qpos: Ar
 
     q0, _ = period(np.zeros(n), 0.0)  # the nominal end point the differences are taken at
 
-    def diff(dx, du) -> np.ndarray:
+    def diff(dx: np.ndarray, du: float) -> np.ndarray:
         qp, vp = period(dx, du)
         qm, vm = period(-dx, -du)
         return (_tangent(model, q0, qp, vp) - _tangent(model, q0, qm, vm)) / (2 * eps)
@@ -158,7 +158,7 @@ def output_jacobian(model: mujoco.MjModel, read: Callable[[mujoco.MjData], Array
     qvel = np.asarray(qvel, dtype=float)
     data = mujoco.MjData(model)
 
-    def at(dx):
+    def at(dx: np.ndarray) -> np.ndarray:
         q = qpos.copy()
         mujoco.mj_integratePos(model, q, dx[: model.nv], 1.0)
         _set(model, data, q, qvel + dx[model.nv :], np.zeros(model.nu))

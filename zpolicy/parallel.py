@@ -22,12 +22,20 @@ from .lifeline import watch_parent
 from .plants.base import Plant
 
 if TYPE_CHECKING:  # python-control is slow to import: _worker imports it when it rebuilds a plant_ss
+    from collections.abc import Iterator
+    from typing import Any
+
     import control
+
+    # one worker's job, as train_parallel builds it: train's positional arguments, then trial_starts, the plant_ss
+    # matrices (A, B, C, D, dt) or None, nthread, progress, position
+    _Job = tuple[Plant, SumController, ArrayLike, ArrayLike, LearnerConfig, int, list[int], StartSampler | None,
+                 tuple[Any, ...] | None, int, bool, int]
 
 __all__ = ["train_parallel"]
 
 
-def _worker(args):
+def _worker(args: _Job) -> History:
     ss = args[-4]
     if ss is not None:  # python-control's StateSpace does not pickle: its matrices travel
         import control
@@ -51,7 +59,7 @@ _WORKER_ENV = {"MUJOCO_GL": "disable"}
 
 
 @contextlib.contextmanager
-def _environment(values: dict):
+def _environment(values: dict[str, str]) -> Iterator[None]:
     """``os.environ`` with ``values`` while the pool spawns its workers (they inherit it), then as it was."""
     saved = {k: os.environ.get(k) for k in values}
     os.environ.update(values)

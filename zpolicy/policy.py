@@ -35,14 +35,14 @@ def n_params(degree: int) -> int:
     return 2 * int(degree) - 1
 
 
-def _check_degree(degree) -> None:
+def _check_degree(degree: object) -> None:
     if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)):
         raise TypeError(f"degree must be an int, got {degree!r} ({type(degree).__name__})")
     if degree < 1:
         raise ValueError(f"degree must be >= 1, got {degree}")
 
 
-def _check_theta(theta, degree: int) -> np.ndarray:
+def _check_theta(theta: ArrayLike, degree: int) -> np.ndarray:
     theta = np.asarray(theta, dtype=float)
     d = n_params(degree)
     if theta.ndim < 1 or theta.shape[-1] != d:
@@ -156,7 +156,7 @@ class ZPolicy:
     theta: np.ndarray
     degree: int
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_degree(self.degree)
         theta = np.asarray(self.theta, dtype=float)
         if theta.ndim != 1:

@@ -35,8 +35,12 @@ from .policy import ZPolicy, theta_to_ba
 # python-control is the optional `analysis` extra, imported by ZPolicy.to_tf only; scipy.signal is slow to
 # import, imported by ZPolicy.to_dlti when called
 if TYPE_CHECKING:
+    from typing import NoReturn, TypeGuard, TypeVar
+
     import control
     from scipy import signal
+
+    _T = TypeVar("_T")
 
 __all__ = ["FORMAT", "PolicyRecord", "policy_record", "plant_hash", "to_json", "from_json", "write", "read"]
 
@@ -49,7 +53,7 @@ _BLOCK_FIELDS = ("degree", "theta", "b", "a", "poles", "spectral_radius", "stabl
 _BA_RTOL = 1e-12
 
 
-def _check_text(value, name: str) -> str:
+def _check_text(value: object, name: str) -> str:
     if not isinstance(value, str):
         raise TypeError(f"{name} must be a str, got {value!r} ({type(value).__name__})")
     if not value:
@@ -57,7 +61,7 @@ def _check_text(value, name: str) -> str:
     return value
 
 
-def _check_json_keys(value, name: str) -> None:
+def _check_json_keys(value: object, name: str) -> None:
     # json.dumps would silently turn int, float, bool and None keys into strings.
     if isinstance(value, dict):
         for key, item in value.items():
@@ -69,7 +73,7 @@ def _check_json_keys(value, name: str) -> None:
             _check_json_keys(item, f"{name}[{i}]")
 
 
-def _normalise_provenance(provenance) -> dict:
+def _normalise_provenance(provenance: object) -> dict:
     """A plain-JSON copy of ``provenance``, keys sorted, so that a file reads back to an equal record."""
     if not isinstance(provenance, dict):
         raise TypeError(f"provenance must be a dict of str -> JSON value, got {type(provenance).__name__}")
@@ -125,7 +129,7 @@ class PolicyRecord:
     provenance: dict = field(default_factory=dict)
     inputs: tuple = ()
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         _check_text(self.experiment, "experiment")
         _check_text(self.plant_hash, "plant_hash")
         dt = self.dt
@@ -231,7 +235,7 @@ def policy_record(controller: SumController, theta: ArrayLike, *, experiment: st
 # --------------------------------------------------------------------------- writing
 
 
-def _finite_or_none(x: float):
+def _finite_or_none(x: float) -> float | None:
     # Derived values only: root finding on extreme (but finite) coefficients could overflow.
     return float(x) if math.isfinite(x) else None
 
@@ -250,12 +254,12 @@ def _block(policy: ZPolicy) -> dict:
     }
 
 
-def _is_flat(value) -> bool:
+def _is_flat(value: object) -> bool:
     return not isinstance(value, (dict, list)) or (
         isinstance(value, list) and not any(isinstance(v, (dict, list)) for v in value))
 
 
-def _dumps(value, level: int = 0) -> str:
+def _dumps(value: object, level: int = 0) -> str:
     """JSON with one key per line and arrays of numbers (or of [re, im] pairs) on one line."""
     inner = "  " * (level + 1)
     if isinstance(value, dict):
@@ -300,15 +304,15 @@ def to_json(record: PolicyRecord) -> str:
 # --------------------------------------------------------------------------- reading
 
 
-def _reject_constant(name: str):
+def _reject_constant(name: str) -> NoReturn:
     raise ValueError(f"policy file contains the non-finite number {name}; a policy must be finite")
 
 
-def _is_number(value) -> bool:
+def _is_number(value: object) -> TypeGuard[int | float]:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _number(value, where: str) -> float:
+def _number(value: object, where: str) -> float:
     if not _is_number(value):
         raise ValueError(f"{where} must be a number, got {value!r} ({type(value).__name__})")
     try:
@@ -320,7 +324,7 @@ def _number(value, where: str) -> float:
     return x
 
 
-def _numbers(value, where: str) -> np.ndarray:
+def _numbers(value: object, where: str) -> np.ndarray:
     if not isinstance(value, list):
         raise ValueError(f"{where} must be a list of numbers, got {type(value).__name__}")
     return np.array([_number(v, f"{where}[{i}]") for i, v in enumerate(value)], dtype=float).reshape(len(value))
@@ -335,7 +339,7 @@ def _keys(doc: dict, expected: tuple, where: str) -> None:
         raise ValueError(f"{where} has unknown field(s) {extra}; expected exactly {list(expected)}")
 
 
-def _typed(doc: dict, key: str, kind: type, where: str = "policy file"):
+def _typed(doc: dict, key: str, kind: type[_T], where: str = "policy file") -> _T:
     value = doc[key]
     if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
         article = "an" if kind.__name__[0] in "aeiou" else "a"
@@ -344,7 +348,7 @@ def _typed(doc: dict, key: str, kind: type, where: str = "policy file"):
     return value
 
 
-def _check_block(block, i: int, policy: ZPolicy, name: str) -> None:
+def _check_block(block: object, i: int, policy: ZPolicy, name: str) -> None:
     where = f"policies[{i}] ({name}degree {policy.degree})"
     if not isinstance(block, dict):
         raise ValueError(f"{where} must be an object, got {type(block).__name__}")

@@ -285,7 +285,7 @@ def parameter_perturbation(plant: Plant, controller: SumController, theta: Array
     return _summarise(relative, episodes.returns, episodes.failed)
 
 
-def _summarise(relative: float, returns, failed) -> PerturbationResult:
+def _summarise(relative: float, returns: ArrayLike, failed: ArrayLike) -> PerturbationResult:
     returns, failed = np.asarray(returns, dtype=float), np.asarray(failed, dtype=bool)
     return PerturbationResult(relative=relative, returns=returns, failed=failed,
                               median_return=float(np.median(returns)), failure_fraction=float(failed.mean()))
@@ -295,14 +295,14 @@ def _repeat(start: np.ndarray, n: int) -> np.ndarray:
     return np.repeat(start[None, :], n, axis=0)
 
 
-def _check_start(start) -> np.ndarray:
+def _check_start(start: ArrayLike) -> np.ndarray:
     start = np.asarray(start, dtype=float)
     if start.shape not in ((2,), (4,)) or not np.all(np.isfinite(start)):
         raise ValueError(f"start must be finite (x, angle) or (x, angle, x_dot, angle_dot), got {start.tolist()}")
     return start
 
 
-def _check_gain(gain, name: str) -> np.ndarray:
+def _check_gain(gain: ArrayLike, name: str) -> np.ndarray:
     gain = np.asarray(gain, dtype=float)
     if gain.shape not in ((N_GAINS,), (1, N_GAINS)):
         raise ValueError(f"{name} must be ({N_GAINS},) or (1, {N_GAINS}), got shape {gain.shape}")
@@ -311,13 +311,13 @@ def _check_gain(gain, name: str) -> np.ndarray:
     return gain.reshape(N_GAINS)
 
 
-def _check_count(value, name: str, minimum: int) -> int:
+def _check_count(value: object, name: str, minimum: int) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ValueError(f"{name} must be an int >= {minimum}, got {value!r}")
     return int(value)
 
 
-def _check_relative(relative) -> float:
+def _check_relative(relative: object) -> float:
     if isinstance(relative, bool) or not isinstance(relative, (int, float, np.integer, np.floating)) \
             or not np.isfinite(relative) or relative < 0:
         raise ValueError(f"relative must be a finite number >= 0, got {relative!r}")

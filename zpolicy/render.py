@@ -57,7 +57,7 @@ def use_headless_gl() -> None:
     importlib.reload(gl_context)
 
 
-def _frame_stride(control_period: float, fps) -> int:
+def _frame_stride(control_period: float, fps: float | None) -> int:
     """Control steps per frame: 1 for ``fps=None``, else the whole number (1 / control_period) / fps."""
     if fps is None:
         return 1
@@ -198,7 +198,7 @@ def caption(frames: ArrayLike, texts: Sequence[str], size: int | None = None) ->
     return out
 
 
-def _check_frames(frames) -> np.ndarray:
+def _check_frames(frames: ArrayLike) -> np.ndarray:
     frames = np.asarray(frames)
     if frames.dtype != np.uint8 or frames.ndim != 4 or frames.shape[-1] != 3 or frames.shape[0] < 1:
         raise ValueError(f"frames must be uint8 of shape (T >= 1, H, W, 3), got {frames.dtype} {frames.shape}")

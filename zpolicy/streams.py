@@ -71,7 +71,7 @@ def generator(root_seed: int, purpose: str, index: int | None = None) -> np.rand
     return np.random.default_rng(sequence(root_seed, purpose, index))
 
 
-def _non_negative_int(value, name: str) -> int:
+def _non_negative_int(value: object, name: str) -> int:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
         raise ValueError(f"{name} must be an int >= 0, got {value!r}")
     return int(value)

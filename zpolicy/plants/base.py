@@ -98,7 +98,7 @@ class UniformStarts:
     low: tuple
     high: tuple
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         low, high = np.asarray(self.low, float), np.asarray(self.high, float)
         if low.ndim != 1 or low.shape != high.shape or not (np.all(np.isfinite(low)) and np.all(np.isfinite(high))) \
                 or np.any(low > high):
@@ -134,7 +134,7 @@ def unstable_mask(sim: mujoco.batch.Batch) -> np.ndarray:
     return warning[:, _BAD_STATE_WARNINGS, 0].any(axis=1) | (status != 0)
 
 
-def _is_int(value) -> bool:
+def _is_int(value: object) -> bool:
     return isinstance(value, (int, np.integer)) and not isinstance(value, bool)
 
 
@@ -213,7 +213,7 @@ class MujocoPlant:
         """Compile the plant's MJCF with ``params`` written into it."""
         raise NotImplementedError
 
-    def __reduce__(self):
+    def __reduce__(self) -> tuple[type[MujocoPlant], tuple[Any]]:
         # MjModel does not pickle; rebuilding it from the parameters lets plants go to worker processes.
         return (type(self), (self.params,))
 
@@ -299,7 +299,7 @@ class MujocoBatch:
         return np.concatenate([self.qpos, self.qvel], axis=1)
 
 
-def _physics_view(sim, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray | None:
+def _physics_view(sim: mujoco.batch.Batch, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray | None:
     """(N, nq + nv) view of qpos then qvel in the state rows, or None if they are not adjacent.
 
     MuJoCo's state rows hold the mjtState components in the order of its bits (time, qpos,

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
+from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
@@ -44,6 +45,9 @@ from .model_params import (  # the values a plant is described by: part of this 
     model_path,
     parse_quantity,
 )
+
+if TYPE_CHECKING:
+    from collections.abc import Iterable
 
 __all__ = [
     "Bound", "Input", "ModelBatch", "ModelParams", "ModelPlant", "Penalty", "Quantity", "Reward", "StartDistribution",
@@ -207,7 +211,7 @@ class ModelPlant(MujocoPlant):
         return self.in_target(self.target.read(batch._read()))
 
 
-def _bounds(bounds) -> tuple[np.ndarray, np.ndarray]:
+def _bounds(bounds: Iterable[Bound]) -> tuple[np.ndarray, np.ndarray]:
     bounds = list(bounds)
     low = np.array([-np.inf if b.low is None else b.low for b in bounds])
     high = np.array([np.inf if b.high is None else b.high for b in bounds])

@@ -60,7 +60,7 @@ def parse_quantity(spec: str, what: str = "quantity") -> Quantity:
     return Quantity(kind, name, int(component))
 
 
-def _finite(*values) -> bool:
+def _finite(*values: object) -> bool:
     return all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) for v in values)
 
 
@@ -82,7 +82,7 @@ class Input:
     reference: float = 0.0
     noise: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         parse_quantity(self.quantity, "quantity")
         if not _finite(self.reference):
             raise ValueError(f"reference must be a finite number, got {self.reference!r}")
@@ -98,7 +98,7 @@ class Bound:
     low: Optional[float] = None
     high: Optional[float] = None
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         parse_quantity(self.quantity, "quantity")
         for name in ("low", "high"):
             v = getattr(self, name)
@@ -118,7 +118,7 @@ class Penalty:
     weight: float
     reference: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         parse_quantity(self.quantity, "quantity")
         if not (_finite(self.weight) and self.weight >= 0):
             raise ValueError(f"weight must be a finite number >= 0, got {self.weight!r}")
@@ -144,7 +144,7 @@ class Reward:
     alive: float = 1.0
     penalties: Dict[str, Penalty] = field(default_factory=dict)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if self.form not in REWARD_FORMS:
             raise ValueError(f"form must be one of {', '.join(REWARD_FORMS)}, got {self.form!r}")
         if not _finite(self.alive):
@@ -174,7 +174,7 @@ class StartDistribution:
     qpos_scale: float = 0.0
     qvel_scale: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         for name in ("qpos", "qvel"):
             v = getattr(self, name)
             if v is not None and not (len(v) >= 1 and _finite(*v)):
@@ -280,7 +280,7 @@ class ModelParams:
     reward: Reward = field(default_factory=Reward)
     start: StartDistribution = field(default_factory=StartDistribution)
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not self.inputs:
             raise ValueError("inputs must name at least one controller input")
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, int) or self.substeps < 1:

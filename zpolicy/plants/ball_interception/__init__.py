@@ -186,7 +186,7 @@ class BallInterceptionBatch(MujocoBatch):
         if self.params.dribbler:
             self.ctrl[:, 3:5] = self.params.roller_speed / self.plant.roller_radius
 
-    def _check_started(self):
+    def _check_started(self) -> None:
         if not self._started:
             raise RuntimeError("call reset(starts) before stepping the batch")
 

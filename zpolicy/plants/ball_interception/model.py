@@ -179,7 +179,7 @@ class BallInterceptionParams:
     max_ball_travel: float = 1.0
     divergence_speed: float = 50.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         if not isinstance(self.dribbler, (bool, np.bool_)):
             raise ValueError(f"ball-interception parameter dribbler must be a bool, got {self.dribbler!r}")
         if self.capture_rule not in CAPTURE_RULES:
@@ -219,11 +219,11 @@ class BallInterceptionParams:
 class _Numeric:
     """The fields of a params dataclass but ``skip``, for :func:`check_params` (which wants numbers only)."""
 
-    def __init__(self, params, skip):
+    def __init__(self, params: BallInterceptionParams, skip: tuple[str, ...]) -> None:
         self.__dataclass_fields__ = {f.name: f for f in fields(params) if f.name not in skip}
         self._params = params
 
-    def __getattr__(self, name):
+    def __getattr__(self, name: str) -> object:
         return getattr(self._params, name)
 
 

@@ -70,7 +70,7 @@ class CartPoleParams:
     sensor_noise_x: float = 0.0
     sensor_noise_angle: float = 0.0
 
-    def __post_init__(self):
+    def __post_init__(self) -> None:
         check_params(self, "cart-pole",
                      positive=("mass_cart", "mass_pole", "half_length", "force_max", "control_period", "x_limit",
                                "angle_limit", "target_x", "target_angle"),
@@ -137,7 +137,7 @@ def in_target(params: CartPoleParams, positions: ArrayLike) -> np.ndarray:
     return _in_target(params, np.abs(positions[:, 0]), np.abs(positions[:, 1]))
 
 
-def _in_target(params: CartPoleParams, abs_x, abs_angle) -> np.ndarray:
+def _in_target(params: CartPoleParams, abs_x: np.ndarray, abs_angle: np.ndarray) -> np.ndarray:
     return (abs_x <= params.target_x) & (abs_angle <= params.target_angle)
 
 
