@@ -6,7 +6,7 @@
 private, with a parameter or the return unannotated, and on a name in an annotation that it cannot resolve.
 :func:`test_mypy_requires_every_library_function_annotated` keeps the rule from being removed or loosened silently.
 
-mypy does not evaluate annotations; ``typing.get_type_hints`` does, at runtime (``pipeline/config.py`` calls it on
+mypy does not evaluate annotations; ``typing.get_type_hints`` does, at runtime (``pipeline/core/config.py`` calls it on
 the library's dataclasses, which are the config sections' schemas). mypy sees the packages without type information
 (``ignore_missing_imports``: mujoco, scipy, python-control) as ``Any``, so a typo such as ``mujoco.MjModle`` passes
 it, and an annotation can be valid in the stubs yet fail at runtime (``multiprocessing.queues.Queue[int]``: generic in

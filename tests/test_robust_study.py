@@ -64,7 +64,7 @@ def _front_point(floor, ret, roa, feasible=True):
 
 
 def test_front_sentences_place_the_goals_against_the_static_gain_front():
-    from pipeline.robust import front_sentences
+    from pipeline.tools.robust import front_sentences
 
     beyond = front_sentences([_front_point(0.5, -52.0, 0.55), _front_point(0.9, -56.0, 0.908)])
     assert beyond[0].startswith("- Static-gain front: the best full-state gain found that succeeds from at least 50 %")
@@ -82,7 +82,7 @@ def test_front_sentences_place_the_goals_against_the_static_gain_front():
 
 @pytest.mark.parametrize("floors", ["1.5", "0.5,x", "-0.1"])
 def test_bad_front_floors_are_one_line(floors, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "pipeline.robust", "--arm", "paper=data/cartpole/train/reg",
+    res = subprocess.run([sys.executable, "-m", "pipeline.tools.robust", "--arm", "paper=data/cartpole/train/reg",
                           "--front-floors", floors, "--out", str(tmp_path / "out"), "--metrics", str(tmp_path / "m"),
                           "--data", str(ROOT / "data" / "cartpole"), "--references", str(tmp_path / "r.json")],
                          cwd=ROOT, capture_output=True, text=True, timeout=120)
