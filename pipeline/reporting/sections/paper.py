@@ -277,12 +277,10 @@ def clips_section() -> list:
     return ["![cart-pole: imitation, best regularised run](media/cartpole_reg.gif) "
             "![cart-pole: worst unregularised run](media/cartpole_unreg.gif) "
             "![robot: imitation, optimised](media/robot.gif)", "",
-            # REPORT.md's bytes (the smoke hashes of reports/smoke/outputs.json): the command below is
-            # pipeline.tools.play since the layout by job; say so with `make repro` and `make smoke`
             "From the training start, noise-free (stage `media`), each panel captioned with its policy, its return "
             "over the clip and the time: the cart-pole's imitation (left) beside the best regularised run's final "
             "policy (right); the unregularised run that ends worst; the robot's imitation (left) beside the "
-            "optimised interception of its best seed (right). `python -m pipeline.play` renders any other policy. "
+            "optimised interception of its best seed (right). `python -m pipeline.tools.play` renders any other policy. "
             "The same clips as MP4 (H.264): [cartpole_reg.mp4](media/cartpole_reg.mp4), "
             "[cartpole_unreg.mp4](media/cartpole_unreg.mp4), [robot.mp4](media/robot.mp4).", ""]
 
