@@ -280,7 +280,8 @@ def clips_section() -> list:
             "From the training start, noise-free (stage `media`), each panel captioned with its policy, its return "
             "over the clip and the time: the cart-pole's imitation (left) beside the best regularised run's final "
             "policy (right); the unregularised run that ends worst; the robot's imitation (left) beside the "
-            "optimised interception of its best seed (right). `python -m pipeline.tools.play` renders any other policy. "
+            "optimised interception of its best seed (right). `python -m pipeline.tools.play` renders any other "
+            "policy. "
             "The same clips as MP4 (H.264): [cartpole_reg.mp4](media/cartpole_reg.mp4), "
             "[cartpole_unreg.mp4](media/cartpole_unreg.mp4), [robot.mp4](media/robot.mp4).", ""]
 

@@ -73,7 +73,8 @@ def robust_section(root, unregularised: dict) -> list:
     return (["Learners that use the control analysis while they learn (issue 22): the certified step (each step "
              "halved until the new policy's linearised closed loop has spectral radius <= rho_max), trials from the "
              "66-start box, trials on plants with perturbed pole length and masses, and their combination; every "
-             "run's final policy measured on every axis (`pipeline/tools/robust.py`); the static-gain front: the best full-state gain at each region-of-attraction floor.", ""]
+             "run's final policy measured on every axis (`pipeline/tools/robust.py`); the static-gain front: the best "
+             "full-state gain at each region-of-attraction floor.", ""]
             + sentences(study["arms"], GOALS, study.get("front")) + collapse
             + ["", "![return against robustness](studies/robust/pareto.png)", "",
                "Every arm and the references: [studies/robust/table.md](studies/robust/table.md).", ""])
