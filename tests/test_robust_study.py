@@ -81,11 +81,14 @@ def test_front_sentences_place_the_goals_against_the_static_gain_front():
 
 
 @pytest.mark.parametrize("floors", ["1.5", "0.5,x", "-0.1"])
-def test_bad_front_floors_are_one_line(floors, tmp_path):
-    res = subprocess.run([sys.executable, "-m", "pipeline.tools.robust", "--arm", "paper=data/cartpole/train/reg",
-                          "--front-floors", floors, "--out", str(tmp_path / "out"), "--metrics", str(tmp_path / "m"),
-                          "--data", str(ROOT / "data" / "cartpole"), "--references", str(tmp_path / "r.json")],
-                         cwd=ROOT, capture_output=True, text=True, timeout=120)
-    assert res.returncode == 2 and "--front-floors must be shares in [0, 1]" in res.stderr, res.stderr
-    assert len(res.stderr.strip().splitlines()) == 1, res.stderr
-    assert not (tmp_path / "out").exists()
+def test_bad_front_floors_are_one_line(floors, tmp_path, capsys):
+    from pipeline.tools.robust import main
+
+    # in-process: the floors are checked before any file is read or any work is done
+    code = main(["--arm", "paper=data/cartpole/train/reg", "--front-floors", floors, "--out", str(tmp_path / "out"),
+                 "--metrics", str(tmp_path / "m"), "--data", str(ROOT / "data" / "cartpole"),
+                 "--references", str(tmp_path / "r.json")])
+    err = capsys.readouterr().err
+    assert code == 2 and "--front-floors must be shares in [0, 1]" in err, err
+    assert len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists() and not (tmp_path / "m").exists()
