@@ -29,6 +29,10 @@ goals' return and region of attraction lie beyond it, the z-policies would have 
 
 Writes ``<out>/robust/{study.json, table.md, table.csv, pareto.png}`` and
 ``<metrics>/robust.json`` (numbers only).
+
+One module (about 420 lines) because it is one study: the measures and the words that report them
+share the goals (:data:`TARGETS`, :data:`GOALS`) and the keys of ``study.json``, and the report stage
+reads the same sentences (:func:`sentences`) from here, so that a study's wording is written once.
 """
 
 from __future__ import annotations
