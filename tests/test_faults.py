@@ -361,6 +361,14 @@ def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_pa
     assert not (out / "summary.json").exists()
 
 
+def _ignores_sigint(pid: int) -> bool:
+    """The process ignores SIGINT (its SigIgn mask in /proc/<pid>/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigIgn:"):
+            return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
+    raise AssertionError(f"/proc/{pid}/status has no SigIgn line")
+
+
 def _cmdline(pid: int) -> str:
     try:
         return Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ").decode()
@@ -513,7 +521,7 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
     out = tmp_path / "out"
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     proc = subprocess.Popen([PY, "-m", "pipeline.stages.train", "exp=cartpole", "variant=unreg", "profile=smoke",
-                             "workers=2", "progress=false", "cartpole.learners.unreg.updates=300", f"out_dir={out}",
+                             "workers=2", "progress=false", "cartpole.learners.unreg.updates=5000", f"out_dir={out}",
                              f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
     try:
@@ -524,6 +532,10 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
         # during that import, printed a BrokenPipeError traceback (1 run in 5 on a loaded machine)
         workers = [p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]
         assert all(b"MUJOCO_GL=disable" in Path(f"/proc/{p}/environ").read_bytes().split(b"\0") for p in workers)
+        # the stage ignores SIGINT while it starts its workers (so that they inherit SIG_IGN); a Ctrl-C in that
+        # window is lost (on a loaded machine the stage then trained to the end and exited 0): send it once the
+        # stage listens again, which its SigIgn mask shows
+        wait_for(lambda: not _ignores_sigint(proc.pid), 60, "the stage to listen for SIGINT again")
         time.sleep(1.0)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
         stdout, stderr = proc.communicate(timeout=60)
