@@ -523,7 +523,11 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
     proc = subprocess.Popen([PY, "-m", "pipeline.stages.train", "exp=cartpole", "variant=unreg", "profile=smoke",
                              "workers=2", "progress=false", "cartpole.learners.unreg.updates=5000", f"out_dir={out}",
                              f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True,
+                            # as from a terminal: SIGINT at its default. A caller that ignores it (a background job
+                            # of a non-interactive shell, as `make test &` in a script) would pass SIG_IGN on, and
+                            # a Python started with SIGINT ignored never installs its KeyboardInterrupt handler
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     try:
         _read_until(proc.stdout, "numerics", 60)  # the stage's first line (numerics: ... or its warning)
         wait_for(lambda: len([p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]) == 2, 60,
@@ -532,9 +536,8 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
         # during that import, printed a BrokenPipeError traceback (1 run in 5 on a loaded machine)
         workers = [p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]
         assert all(b"MUJOCO_GL=disable" in Path(f"/proc/{p}/environ").read_bytes().split(b"\0") for p in workers)
-        # the stage ignores SIGINT while it starts its workers (so that they inherit SIG_IGN); a Ctrl-C in that
-        # window is lost (on a loaded machine the stage then trained to the end and exited 0): send it once the
-        # stage listens again, which its SigIgn mask shows
+        # the stage ignores SIGINT for the moment it starts its workers (so that they inherit SIG_IGN): send the
+        # Ctrl-C once it listens again, which its SigIgn mask shows
         wait_for(lambda: not _ignores_sigint(proc.pid), 60, "the stage to listen for SIGINT again")
         time.sleep(1.0)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
