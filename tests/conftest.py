@@ -27,12 +27,83 @@ def run_python(args, *, cwd=ROOT, timeout: float = 300, extra_env: dict | None =
     return subprocess.run([PY, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env, **kw)
 
 
+def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subprocess.CompletedProcess:
+    """``python -m <module> <args>`` (or ``python -c <code> <args>``) as :func:`run_python` runs it, but in this
+    process: no interpreter start and no imports of numpy, MuJoCo and Hydra per call (about 1 s each).
+
+    The module runs as ``__main__`` (runpy) with the ``sys.argv``, working directory and environment of that
+    command (``extra_env`` on top, no ``HYDRA_FULL_ERROR``); its exit status, stdout and stderr come back as a
+    ``CompletedProcess``, an exception that escapes it as Python's traceback and status 1. For what a process
+    would do alike: one-line errors, refusals before any work, small runs with ``workers=1``. Signals, kills,
+    caller numerics, DVC, parallel workers and claimed directories (a claim is held by a pid) need
+    :func:`run_python`; tests/test_in_process.py holds the two to the same answers."""
+    import contextlib
+    import io
+    import logging
+    import runpy
+    import traceback
+    import warnings
+
+    from hydra.core.global_hydra import GlobalHydra
+
+    from pipeline.core import app
+
+    assert args[0] in ("-m", "-c"), f"run_in_process runs `python -m <module> ...` or `python -c <code>`, not {args}"
+    out, err = io.StringIO(), io.StringIO()
+    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env.update(extra_env or {})
+    # this process has pipeline imported; a process started elsewhere finds it only through PYTHONPATH
+    assert Path(cwd).resolve() == ROOT or str(ROOT) in env.get("PYTHONPATH", "").split(os.pathsep), \
+        f"python started in {cwd} would not find the pipeline package: run from {ROOT}"
+    saved_env, saved_argv, saved_cwd = dict(os.environ), sys.argv[:], os.getcwd()
+    root = logging.getLogger()
+    saved_handlers, saved_level = root.handlers[:], root.level
+    status = 0
+    try:
+        os.environ.clear()
+        os.environ.update(env)
+        os.chdir(cwd)
+        sys.argv = [args[1] if args[0] == "-m" else "-c", *map(str, args[2:])]
+        app._TYPED_AS.clear()
+        GlobalHydra.instance().clear()
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err), warnings.catch_warnings():
+            # runpy's note that the module is imported already (by an earlier call or a test): running it as
+            # __main__ is what is asked for here
+            warnings.filterwarnings("ignore", message=".* found in sys.modules after import of package",
+                                    category=RuntimeWarning)
+            try:
+                if args[0] == "-m":
+                    runpy.run_module(args[1], run_name="__main__", alter_sys=True)
+                else:
+                    exec(compile(args[1], "<string>", "exec"), {"__name__": "__main__"})  # noqa: S102
+            except SystemExit as exc:
+                code = exc.code
+                status = code if isinstance(code, int) else (0 if code is None else 1)
+                if code is not None and not isinstance(code, int):
+                    print(code, file=sys.stderr)
+            except Exception:  # noqa: BLE001  (as the interpreter reports an uncaught exception)
+                traceback.print_exc()
+                status = 1
+    finally:
+        GlobalHydra.instance().clear()
+        app._TYPED_AS.clear()
+        sys.argv = saved_argv
+        os.chdir(saved_cwd)
+        os.environ.clear()
+        os.environ.update(saved_env)
+        root.handlers[:] = saved_handlers
+        root.setLevel(saved_level)
+    return subprocess.CompletedProcess(["python", *map(str, args)], status, out.getvalue(), err.getvalue())
+
+
 # Files by their wall time in the suite, longest first (pytest --durations; tests/test_dvc_deps.py is a
-# smoke `dvc repro`, about 6 minutes). pytest-xdist's --dist loadfile hands whole files to the workers in
-# collection order: started last, the longest file alone outlasted all the others (9 min 40 s; 2 workers).
-LONGEST_FIRST = ("test_dvc_deps.py", "test_faults.py", "test_studies.py", "test_pipeline.py", "test_docs.py",
-                 "test_readme_commands.py", "test_policy_stages.py", "test_play.py", "test_numerics.py",
-                 "test_configured.py", "test_media.py")
+# smoke `dvc repro`, about 6 minutes), handed out in this order (pyproject.toml: --dist loadfile
+# --no-loadscope-reorder). pytest-xdist starts each worker with two files, so the third is a short one: the
+# worker that runs tests/test_dvc_deps.py holds no long file back until that one ends.
+LONGEST_FIRST = ("test_dvc_deps.py", "test_faults.py", "test_annotations.py", "test_studies.py", "test_pipeline.py",
+                 "test_docs.py", "test_policy_stages.py", "test_configured.py", "test_play.py",
+                 "test_readme_commands.py", "test_sweeps.py", "test_in_process.py", "test_numerics.py",
+                 "test_media.py")
 
 
 def pytest_collection_modifyitems(items):

@@ -316,6 +316,7 @@ def test_cartpole_margins_predict_where_the_linear_loop_goes_unstable(plant_ss, 
         assert (za.closed_loop_spectral_radius(plant_ss, c, t) < 1) == stable, (extra, stable)
 
 
+@pytest.mark.slow
 def test_classical_margins_contain_the_disk_margins(plant_ss, pd, imitation):
     """The disk of alpha guarantees simultaneous gain and phase changes, so each classical margin
     is at least the disk-based one. 1e-6 slack: the disk margin is a maximum over a grid."""
@@ -327,6 +328,7 @@ def test_classical_margins_contain_the_disk_margins(plant_ss, pd, imitation):
         np.testing.assert_allclose(m["disk_gain_margin_db"], 20 * np.log10(m["disk_gain_margin"]), rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_lqr_anchor_is_stable_with_lqr_margins(plant, plant_ss):
     """The anchor (q = [1000, 1000, 1, 1], r = 0.1) on the ZOH model it was designed for and on MuJoCo's.
 

@@ -266,6 +266,7 @@ def _run(indices, nthread=1, n_steps=150):
     return np.array(states), np.array(rewards)
 
 
+@pytest.mark.slow
 def test_batch_of_n_matches_batches_of_one():
     states, rewards = _run([0, 1, 2, 3])
     for i in range(4):

@@ -8,13 +8,14 @@ import subprocess
 import sys
 
 import pytest
-from conftest import ROOT, run_python
+from conftest import ROOT, run_in_process
 
 
 def run(args, tmp_path, timeout=300) -> subprocess.CompletedProcess:
-    """A stage's Hydra run directory under ``tmp_path`` (play is no Hydra app)."""
+    """A stage's Hydra run directory under ``tmp_path`` (play is no Hydra app); in this process, as a process
+    would run it (conftest.run_in_process)."""
     hydra = args[1].startswith("pipeline.stages.")
-    return run_python([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args, timeout=timeout)
+    return run_in_process([*args, f"hydra.run.dir={tmp_path / 'run'}"] if hydra else args)
 
 
 def one_line_error(res, words) -> str:
@@ -111,6 +112,7 @@ def test_the_docs_show_a_whole_plant_file_as_it_is():
     assert blocks[0].split("```")[0] == (ROOT / "conf/experiment/inverted_pendulum.yaml").read_text()
 
 
+@pytest.mark.slow
 def test_the_model_file_is_a_path_dvc_can_track():
     """A package's MJCF lies under .venv/ (what the stages run), a repository file relative to the repository."""
     from importlib import resources
@@ -130,6 +132,7 @@ def test_the_model_file_is_a_path_dvc_can_track():
         tracked_model_file("no/such.xml")
 
 
+@pytest.mark.slow
 def test_generalise_runs_every_run_from_the_slice_and_applies_the_target_rules():
     """ConfiguredExperiment.generalise: the slice's starts (first fastest), a success per run and start."""
     import numpy as np

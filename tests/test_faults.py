@@ -17,11 +17,16 @@ import pytest
 
 import pipeline.core.io as pio
 from pipeline.core.io import CorruptFileError, Folder, npz_bytes
-from conftest import PY, ROOT, SMOKE, run_python
+from conftest import PY, ROOT, SMOKE, run_in_process, run_python
 
 
 def run(args, timeout=300, **kw) -> subprocess.CompletedProcess:
     return run_python(args, timeout=timeout, **kw)
+
+
+def run_here(args, **kw) -> subprocess.CompletedProcess:
+    """:func:`run` in this process (conftest.run_in_process): refusals and small runs need no process."""
+    return run_in_process(args, **kw)
 
 
 def error_lines(res) -> list:
@@ -219,7 +224,7 @@ def test_a_stage_given_a_corrupt_input_fails_in_one_line_naming_it(tmp_path):
     data = tmp_path / "data"
     data.mkdir()
     (data / "initial.json").write_text('{"theta": [1.0, 2')
-    res = run(["-m", "pipeline.stages.train", *SMOKE, f"in_dir={data}", f"out_dir={tmp_path / 'out'}"])
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, f"in_dir={data}", f"out_dir={tmp_path / 'out'}"])
     assert res.returncode == 1
     lines = error_lines(res)
     assert len(lines) == 1 and str(data / "initial.json") in lines[0] and "not valid JSON" in lines[0], res.stderr
@@ -319,7 +324,7 @@ def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
 
 @pytest.mark.slow
 def test_resume_is_for_sweeps_only(tmp_path):
-    res = run(["-m", "pipeline.stages.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, "resume=true", f"hydra.run.dir={tmp_path / 'r'}"])
     assert res.returncode != 0 and "resume=true resumes a sweep" in res.stderr
 
 
@@ -404,11 +409,12 @@ def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
     ("cartpole.nope=1", "cartpole.nope is not a config key"),
 ])
 @pytest.mark.parametrize("program", ["tools.compose", "stages.train"])
+@pytest.mark.slow
 def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stage(tmp_path, program, override, says):
     """compose printed Hydra's 57-line traceback; a stage named the option but not on its own line of options."""
     extra = [f"--output={tmp_path / 'params.yaml'}"] if program == "tools.compose" \
         else [f"hydra.run.dir={tmp_path / 'r'}"]
-    res = run(["-m", f"pipeline.{program}", override, *extra], timeout=120)
+    res = run_here(["-m", f"pipeline.{program}", override, *extra])
     assert res.returncode == 2, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith("error: ") and says in lines[0], res.stderr[-2000:]
@@ -416,6 +422,7 @@ def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stag
     assert not (tmp_path / "params.yaml").exists() and not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_compose_names_the_group_as_typed_with_its_options():
     from pipeline.tools.compose import compose
     from pipeline.core.config import ConfigError
@@ -440,7 +447,7 @@ def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where
     """It trained to the end and then died with a 20-line PermissionError traceback. Root may write into a
     chmod 0o555 folder, and os.access says yes to root for /proc, so both cases are ones that really fail."""
     out = _file_in_the_way(tmp_path) if where == "under a regular file" else Path(f"/proc/zpolicy-test-{os.getpid()}")
-    res = run(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
                f"hydra.run.dir={tmp_path / 'run'}"])
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
@@ -452,7 +459,7 @@ def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where
 @pytest.mark.slow
 def test_an_unwritable_hand_run_directory_is_one_line(tmp_path):
     run_dir = _file_in_the_way(tmp_path)
-    res = run(["-m", "pipeline.stages.train", *SMOKE, f"hydra.run.dir={run_dir}"])
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, f"hydra.run.dir={run_dir}"])
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert lines == [f"error: run directory {run_dir} is not writable (Not a directory); choose another one with "
@@ -480,12 +487,12 @@ main()
 ])
 def test_a_stage_raising_oserror_or_keyerror_fails_in_one_line(tmp_path, error, says):
     args = ["-c", _FAILING_STAGE.format(error=error), "profile=smoke", f"hydra.run.dir={tmp_path / 'r'}"]
-    res = run(args, timeout=120)
+    res = run_here(args)
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(says), res.stderr[-2000:]
-    full = subprocess.run([PY, *args[:2], "profile=smoke", f"hydra.run.dir={tmp_path / 'full'}"], cwd=ROOT,
-                          capture_output=True, text=True, timeout=120, env={**os.environ, "HYDRA_FULL_ERROR": "1"})
+    full = run_here([*args[:2], "profile=smoke", f"hydra.run.dir={tmp_path / 'full'}"],
+                    extra_env={"HYDRA_FULL_ERROR": "1"})
     assert full.returncode == 1 and "Traceback" in full.stderr, full.stderr[-2000:]
 
 
@@ -576,7 +583,7 @@ def test_a_run_without_a_single_step_is_counted():
 @pytest.mark.slow
 def test_a_training_that_takes_no_step_warns_once_and_records_it(tmp_path):
     """policy.sigma=1e-12: every return is the same, so every gradient and step is 0; it said nothing."""
-    res = run(["-m", "pipeline.stages.train", *SMOKE, "policy.sigma=1e-12", f"hydra.run.dir={tmp_path}"])
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, "policy.sigma=1e-12", f"hydra.run.dir={tmp_path}"])
     assert res.returncode == 0, res.stderr[-2000:]
     warnings = [line for line in res.stdout.splitlines() if "took no step" in line]
     assert len(warnings) == 1 and "run(s) 0, 1 took no step in 3 updates" in warnings[0], res.stdout
@@ -614,7 +621,7 @@ def test_play_refuses_a_cart_pole_start_outside_the_failure_limits_in_one_line(t
     controller = experiments.get("cartpole")(sections["cartpole"], config.seed).controller
     policy = tmp_path / "initial.json"  # what play checks of an imitation: its degrees and theta's size
     policy.write_text(json.dumps({"theta": [0.0] * controller.n_params, "degrees": list(controller.degrees)}))
-    res = run(["-m", "pipeline.tools.play", f"policy={policy}", f"start={start}"], timeout=120)
+    res = run_here(["-m", "pipeline.tools.play", f"policy={policy}", f"start={start}"])
     assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
     lines = [line for line in res.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(f"error: --start {start.strip('[]')}: starts: row 0"), res.stderr

@@ -101,6 +101,7 @@ def outside(fig) -> list[str]:
 
 
 @pytest.mark.parametrize("name", FIGURES)
+@pytest.mark.slow
 def test_every_text_of_the_figure_is_inside_its_canvas(name):
     fig = FIGURES[name]()
     try:

@@ -43,6 +43,7 @@ def _independent(plant, K):
     return float(ret), wins / REGION.shape[0]
 
 
+@pytest.mark.slow
 def test_found_gain_meets_its_floor_and_its_numbers_are_its_episodes(plant, lqr_gain):
     point = region_constrained_gain(plant, START, HORIZON, _bounds(lqr_gain), REGION, 0.8, x0=lqr_gain, **SMALL)
     ret, share = _independent(plant, point.gains)
@@ -51,12 +52,14 @@ def test_found_gain_meets_its_floor_and_its_numbers_are_its_episodes(plant, lqr_
     assert point.evaluations > 0 and point.floor == 0.8
 
 
+@pytest.mark.slow
 def test_floor_zero_is_no_worse_than_the_gain_it_starts_from(plant, lqr_gain):
     point = region_constrained_gain(plant, START, HORIZON, _bounds(lqr_gain), REGION, 0.0, x0=lqr_gain, **SMALL)
     lqr_return, _ = _independent(plant, lqr_gain)
     assert point.return_ >= lqr_return
 
 
+@pytest.mark.slow
 def test_a_floor_no_gain_meets_is_reported_infeasible(plant, lqr_gain):
     # the pole starts beyond its failure limit (0.7 rad): no gain succeeds from that start
     region = np.vstack([REGION, [[0.0, 0.75]]])
@@ -64,6 +67,7 @@ def test_a_floor_no_gain_meets_is_reported_infeasible(plant, lqr_gain):
     assert not point.feasible and point.region_share < 1.0
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_the_same_front(plant, lqr_gain):
     a = gain_front(plant, START, HORIZON, _bounds(lqr_gain), REGION, [0.5, 0.9], x0=lqr_gain, **SMALL)
     b = gain_front(plant, START, HORIZON, _bounds(lqr_gain), REGION, [0.5, 0.9], x0=lqr_gain, **SMALL)

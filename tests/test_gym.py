@@ -25,6 +25,7 @@ def lqg(env_id):
 
 
 @pytest.mark.parametrize("env_id", list(CASES))
+@pytest.mark.slow
 def test_gymnasium_episodes_are_the_plants(env_id):
     plant, ctrl, theta = lqg(env_id)
     for seed in (3, 7):

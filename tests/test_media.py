@@ -87,6 +87,7 @@ def test_an_mp4_holds_every_frame_close_to_its_pixels_and_the_same_frames_give_t
         mp4_bytes(frames, 10, crf=60)
 
 
+@pytest.mark.slow
 def test_a_clip_panel_must_name_a_learner_of_the_section():
     cls = experiments.experiment_class("cartpole")
     bad = type("Bad", (cls,), {"clips": {"clip": ("imitation", "best:nope")}})

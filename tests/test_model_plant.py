@@ -207,6 +207,7 @@ def test_lqr_split_and_lqg_balance_the_pendulum():
         lqr_pd_gains(linearise_plant(single), [1.0, 10.0, 0.1, 0.1], 1.0)
 
 
+@pytest.mark.slow
 def test_the_cartpole_on_the_generic_plant_is_bit_for_bit_given_its_exact_mjcf(tmp_path):
     """The paper's cart-pole as a configured plant gives CartPole's bits (issue 21's measurement).
 

@@ -132,6 +132,7 @@ def test_a_stage_where_the_pin_does_not_hold_says_so_in_one_line(monkeypatch, ca
     assert len(lines) == 1 and lines[0].startswith("warning: train: numerics not pinned (a.so runs SkylakeX"), lines
 
 
+@pytest.mark.slow
 def test_numpy_loaded_before_the_pin_is_reported():
     code = "import numpy; import pipeline.core.numerics as n; print(n.check())"
     res = subprocess.run([PY, "-c", code], cwd=ROOT, env=_caller_env({"OPENBLAS_CORETYPE": "SandyBridge"}),
@@ -140,6 +141,7 @@ def test_numpy_loaded_before_the_pin_is_reported():
     assert "numpy was loaded before pipeline.core.numerics" in res.stdout, res.stdout
 
 
+@pytest.mark.slow
 def test_numpy_loaded_under_the_pinned_environment_is_not_reported():
     """A sweep's worker (joblib's loky) loads numpy before the stage's code, under the environment it inherited
     from the pinned parent: its kernels are the pinned ones, so there is nothing to warn about."""

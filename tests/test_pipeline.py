@@ -19,7 +19,6 @@ import re
 import shlex
 import subprocess
 import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import is_dataclass
 from pathlib import Path
 
@@ -34,7 +33,7 @@ from pipeline.tools.compose import compose as compose_params
 from pipeline.core.config import ConfigError
 from pipeline.experiments.base import Experiment
 from pipeline.core.io import Folder, npz_bytes
-from conftest import BIN, PY, ROOT, run_python
+from conftest import BIN, PY, ROOT, run_in_process, run_python
 
 STAGE_MODULES = ("demonstrate", "imitate", "train", "anchor", "generalise", "references", "evaluate", "render",
                  "report", "analyse", "media", "score", "gym_metrics", "analyse_model",
@@ -45,6 +44,12 @@ def run(args, cwd=ROOT, timeout=300) -> subprocess.CompletedProcess:
     """``python <args>`` as a user types it, with the environment's scripts (dvc) first on PATH."""
     return run_python(args, cwd=cwd, timeout=timeout,
                       extra_env={"PATH": f"{BIN}:{os.environ.get('PATH', '')}", "DVC_NO_ANALYTICS": "1"})
+
+
+def run_here(args, cwd=ROOT) -> subprocess.CompletedProcess:
+    """:func:`run` in this process (conftest.run_in_process): for what needs no process of its own."""
+    return run_in_process(args, cwd=cwd,
+                          extra_env={"PATH": f"{BIN}:{os.environ.get('PATH', '')}", "DVC_NO_ANALYTICS": "1"})
 
 
 def one_error_line(res: subprocess.CompletedProcess) -> str:
@@ -68,6 +73,7 @@ def files_under(folder: Path) -> list:
 # --------------------------------------------------------------------------------------- 1. params.yaml
 
 
+@pytest.mark.slow
 def test_params_yaml_is_the_composition_of_conf():
     committed = (ROOT / "params.yaml").read_text()
     assert committed == compose_params(), "params.yaml is stale: run `python -m pipeline.tools.compose`"
@@ -95,7 +101,7 @@ def test_dvcs_hydra_mode_composes_conf_as_the_pipeline_does(tmp_path):
 
 @pytest.mark.slow
 def test_compose_validate_accepts_params_yaml():
-    res = run(["-m", "pipeline.tools.compose", "--validate"])
+    res = run_here(["-m", "pipeline.tools.compose", "--validate"])
     assert res.returncode == 0, res.stderr
     assert res.stdout.strip().endswith("params.yaml: valid"), res.stdout
     assert res.stderr.strip() == ""
@@ -126,17 +132,16 @@ _CASE = {case[0]: case for case in CONFIG_ERRORS}
 
 @pytest.fixture(scope="module")
 def config_error_runs(tmp_path_factory):
-    """Every CONFIG_ERRORS case run once (two at a time: they are import-bound, a few seconds each)."""
+    """Every CONFIG_ERRORS case run once (in this process: each is a composition, no work)."""
     root = tmp_path_factory.mktemp("config_errors")
 
     def go(case):
         name, stage, overrides = case[:3]
         run_dir = root / name
-        res = run(["-m", f"pipeline.stages.{stage}", *overrides, f"hydra.run.dir={run_dir}"], timeout=120)
+        res = run_here(["-m", f"pipeline.stages.{stage}", *overrides, f"hydra.run.dir={run_dir}"])
         return name, (res, run_dir)
 
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return dict(pool.map(go, CONFIG_ERRORS))
+    return dict(map(go, CONFIG_ERRORS))
 
 
 @pytest.mark.slow
@@ -218,15 +223,15 @@ def broken_params_runs(tmp_path_factory):
         folder = root / name / how
         path = broken_params(folder, key, value)
         if how == "validate":
-            return (name, how), (run(["-m", "pipeline.tools.compose", "--validate", str(path)]), None)
+            return (name, how), (run_here(["-m", "pipeline.tools.compose", "--validate", str(path)]), None)
         out = folder / "out"
-        return (name, how), (run(["-m", "pipeline.stages.train", "--config-dir", str(folder), "--config-name", "params",
-                                  f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null",
-                                  f"exp={'cartpole' if key.startswith('cartpole.') else 'robot'}",
-                                  f"out_dir={out}"]), out)
+        return (name, how), (run_here(["-m", "pipeline.stages.train", "--config-dir", str(folder),
+                                       "--config-name", "params",
+                                       f"hydra.run.dir={folder / 'run'}", "hydra.output_subdir=null",
+                                       f"exp={'cartpole' if key.startswith('cartpole.') else 'robot'}",
+                                       f"out_dir={out}"]), out)
 
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        return dict(pool.map(go, [(case, how) for case in BROKEN_PARAMS for how in ("stage", "validate")]))
+    return dict(map(go, [(case, how) for case in BROKEN_PARAMS for how in ("stage", "validate")]))
 
 
 @pytest.mark.slow
@@ -398,6 +403,7 @@ def test_the_grep_above_can_see_a_path_literal():
         assert not PATH_LITERAL.search(line), line
 
 
+@pytest.mark.slow
 def test_no_output_folder_named_in_pipeline_source():
     """No string in pipeline/ (docstrings aside) is a path under data/, reports/ or logs/, however it is joined."""
     found = []
@@ -478,7 +484,7 @@ def state_changes(before: dict, after: dict) -> dict:
 def hand_run(tmp_path_factory):
     run_dir = tmp_path_factory.mktemp("hand") / "a"
     before = repo_state()
-    res = run(["-m", "pipeline.stages.demonstrate", "exp=cartpole", f"hydra.run.dir={run_dir}"])
+    res = run_here(["-m", "pipeline.stages.demonstrate", "exp=cartpole", f"hydra.run.dir={run_dir}"])
     return res, run_dir, state_changes(before, repo_state())
 
 
@@ -509,13 +515,14 @@ def test_second_run_into_the_same_dir_is_refused(hand_run):
     assert res.returncode == 0, res.stderr
     kept = {name: (run_dir / name).read_bytes() for name in files_under(run_dir) if (run_dir / name).is_file()}
     # seed=1 would change .hydra/overrides.yaml if the second run got as far as writing it
-    again = run(["-m", "pipeline.stages.demonstrate", "exp=cartpole", "seed=1", f"hydra.run.dir={run_dir}"])
+    again = run_here(["-m", "pipeline.stages.demonstrate", "exp=cartpole", "seed=1", f"hydra.run.dir={run_dir}"])
     assert again.returncode != 0
     assert str(run_dir) in one_error_line(again)
     assert {name: (run_dir / name).read_bytes() for name in files_under(run_dir)
             if (run_dir / name).is_file()} == kept
 
 
+@pytest.mark.slow
 def test_default_run_dir_is_timestamped_under_outputs():
     """Composed, not run (a run would write into the repository)."""
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
@@ -594,10 +601,12 @@ def test_reading_a_corrupt_npz_names_the_file(tmp_path, content):
     (["seed=1"], ["seed=1"]),
     (["cartpole.learners.reg.alpha=1", "hydra.run.dir=x"], ["cartpole.learners.reg.alpha=1", "hydra.run.dir=x"]),
 ])
+@pytest.mark.slow
 def test_shorthand_expands_to_the_full_key(argv, expanded):
     assert expand_shorthand(argv)[0] == expanded
 
 
+@pytest.mark.slow
 def test_shorthand_remembers_what_was_typed():
     assert expand_shorthand(["learner.alpha=0", "seed=1"])[1] == {"cartpole.learners.reg.alpha": "learner.alpha"}
 
@@ -608,7 +617,7 @@ def test_shorthand_remembers_what_was_typed():
 @pytest.mark.slow
 @pytest.mark.parametrize("stage", ["train", "render"])
 def test_help_documents_the_choices_without_dumping_the_config(stage):
-    res = run(["-m", f"pipeline.stages.{stage}", "--help"])
+    res = run_here(["-m", f"pipeline.stages.{stage}", "--help"])
     assert res.returncode == 0, res.stderr
     for needle in ("exp=", "variant=", "learner.", "profile=", "+sweep="):
         assert needle in res.stdout, needle
@@ -629,7 +638,7 @@ def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.stages.train", "-m", "learner.alpha=0,0.01", "profile=smoke", "train.runs=1",
             "learner.updates=1", "workers=1", "progress=false", f"hydra.sweep.dir={sweep}"]
-    res = run(args)
+    res = run(args)  # processes of their own: a sweep directory is claimed by the pid that runs it
     assert res.returncode == 0, res.stderr[-3000:]
     jobs = sorted(p for p in sweep.iterdir() if p.is_dir())
     assert [p.name for p in jobs] == ["0", "1"]
@@ -667,6 +676,7 @@ def test_unknown_experiment_is_a_config_error():
 
 
 @pytest.mark.parametrize("name", ["inverted_pendulum", "inverted_double_pendulum"])
+@pytest.mark.slow
 def test_a_configured_experiment_needs_no_module(name):
     from pipeline.experiments.configured import ConfiguredExperiment
 

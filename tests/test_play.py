@@ -57,6 +57,7 @@ def short_render(cart):
 
 
 # ------------------------------------------------------------------------------------------ frames
+@pytest.mark.slow
 def test_short_render_has_a_frame_per_state_and_is_not_blank(short_render):
     frames, episode = short_render
     assert not episode.failed[0]
@@ -66,6 +67,7 @@ def test_short_render_has_a_frame_per_state_and_is_not_blank(short_render):
     assert len({f.tobytes() for f in frames}) > 10
 
 
+@pytest.mark.slow
 def test_fps_keeps_every_kth_state(cart, short_render):
     exp, initial = cart
     frames, _ = render_episode(exp.plant, exp.controller, initial["theta"], START, 20, width=80, height=60, fps=10)
@@ -108,6 +110,7 @@ def test_the_cart_pole_and_floor_are_where_the_camera_sees_them(cart):
 
 
 # ------------------------------------------------------------------------------------------ GIF
+@pytest.mark.slow
 def test_gif_bytes_are_the_same_for_two_renders(cart, short_render, tmp_path):
     exp, initial = cart
     again, _ = render_episode(exp.plant, exp.controller, initial["theta"], START, 20, width=80, height=60)
@@ -297,6 +300,7 @@ def test_play_a_history_a_job_directory_and_a_policy_file(cart, capsys, tmp_path
     (["--start", "0.5,x"], 2, "error: --start must be comma-separated numbers"),
     (["--override", "learner.alpha=abc"], 2, "error: cartpole.learners.reg.alpha (given as learner.alpha)"),
 ])
+@pytest.mark.slow
 def test_play_errors_are_one_line(cart, capsys, tmp_path, argv, status, message):
     path = tmp_path / "initial.json"
     path.write_bytes(json_bytes(cart[1]))

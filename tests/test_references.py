@@ -85,6 +85,7 @@ def test_search_from_the_lqr_gain_is_no_worse_than_it(plant, lqr_gain):
     assert members * (result.generations + 1) < result.evaluations <= members * (result.generations + 2)
 
 
+@pytest.mark.slow
 def test_search_is_deterministic_for_a_seed_and_finds_a_balancing_gain(plant, lqr_gain):
     bounds = np.column_stack([3.0 * lqr_gain, np.zeros(4)])
     first, second = (best_static_gain(plant, START, 200, bounds, seed=7, maxiter=4, popsize=6) for _ in range(2))
@@ -207,6 +208,7 @@ def gym_pendulum():
     return experiment_class("inverted_pendulum")(sections["inverted_pendulum"], run.seed)
 
 
+@pytest.mark.slow
 def test_full_state_lqr_stabilises_the_linearisation_and_balances_the_plant(gym_pendulum):
     from zpolicy.analysis import linearise_plant
     from zpolicy.state_feedback import full_state_lqr, linear_feedback_episodes

@@ -33,6 +33,7 @@ def theta0(robot):
     return robot.imitate(arrays)["theta"]
 
 
+@pytest.mark.slow
 def test_an_unknown_plant_key_in_a_rule_is_refused_naming_it():
     with pytest.raises(ConfigError, match=r"robot\.evaluate\.rules\.legacy\.capture_gapp must be a plant parameter"):
         _robot("+robot.evaluate.rules.legacy.capture_gapp=0.01")
@@ -41,6 +42,7 @@ def test_an_unknown_plant_key_in_a_rule_is_refused_naming_it():
 
 
 @pytest.mark.parametrize("variant", ["enac", "no_line_search"])
+@pytest.mark.slow
 def test_trials_total_is_what_the_learner_ran(robot, theta0, variant, monkeypatch):
     """Count every episode the learner simulates (rollout rows): learning's trials plus the monitoring ones."""
     rows = []

@@ -36,6 +36,7 @@ def test_sentences_count_the_axes_an_arm_beats_the_paper_on():
     ([], "name at least one --arm"),
     (["--arm", "x=no/such/dir"], "no/such/dir holds no history.npz and summary.json"),
 ])
+@pytest.mark.slow
 def test_a_bad_arm_is_one_line(args, message, tmp_path):
     res = subprocess.run([sys.executable, "-m", "pipeline.tools.robust", *args, "--out", str(tmp_path / "out"),
                           "--metrics", str(tmp_path / "m"), "--data", str(ROOT / "data" / "cartpole"),

@@ -33,9 +33,10 @@ def test_every_study_preset_composes_at_the_papers_length(name):
     assert cfg.variant == "reg" and cfg.cartpole.train.runs == 10 and cfg.cartpole.learners.reg.updates == 200
     params = dict(cfg.hydra.sweeper.params)
     assert params, "the preset sweeps nothing"
-    for key, values in params.items():  # every swept value composes into a valid config
-        for value in str(values).strip('"').replace("],[", "];[").split(";" if "[" in str(values) else ","):
-            with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+    # every swept value composes into a valid config (one Hydra context: its repository caches the YAML files)
+    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
+        for key, values in params.items():
+            for value in str(values).strip('"').replace("],[", "];[").split(";" if "[" in str(values) else ","):
                 load(compose(config_name="config", overrides=[f"+sweep={name}", f"{key}={value}"]))
 
 
@@ -87,6 +88,7 @@ def test_ranking_prefers_solving_every_start_then_reward_then_speed():
         [(-50, 300), (-50, 900), (-55, 10), (-40, 100)]
 
 
+@pytest.mark.slow
 def test_the_slurm_launcher_config_composes():
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         cfg = compose(config_name="config", overrides=["+sweep=trials", "hydra/launcher=slurm"],

@@ -217,6 +217,7 @@ def _csv(path):
         return list(csv.DictReader(fh))
 
 
+@pytest.mark.slow
 def test_aggregate_writes_the_table_the_markdown_and_the_figure(sweep, tmp_path):
     out, jobs = aggregate(sweep, "reg", tmp_path / "out")
     assert [j.status for j in jobs] == ["ok"] * 4
@@ -333,6 +334,7 @@ def test_same_as_names_the_first_identical_job_only(sweep):
     assert [j.same_as for j in load(sweep)] == [None, None, None, None]
 
 
+@pytest.mark.slow
 def test_without_multirun_yaml_the_job_dirs_are_listed(sweep, tmp_path):
     (sweep / "multirun.yaml").unlink()
     out, jobs = aggregate(sweep, "dirs", tmp_path)
@@ -347,6 +349,7 @@ def test_another_sweeper_gives_no_expected_jobs(sweep):
     assert expected_jobs(sweep) is None
 
 
+@pytest.mark.slow
 def test_an_unknown_axis_is_an_error(sweep, tmp_path, capsys):
     assert main([str(sweep), "--name", "x", "--out", str(tmp_path), "--x", "policy.sigma"]) == 1
     assert "not a swept key; swept: learner.regulariser, learner.alpha" in capsys.readouterr().err
@@ -398,6 +401,7 @@ def hydra_composed(*overrides):
 
 
 @pytest.mark.parametrize("name", sorted(PRESETS))
+@pytest.mark.slow
 def test_preset_composes_with_the_root_sweep_settings(name):
     from omegaconf import OmegaConf
 
@@ -417,18 +421,21 @@ def test_preset_composes_with_the_root_sweep_settings(name):
     assert {**job, "variant": plain["variant"]} == plain
 
 
+@pytest.mark.slow
 def test_main_composition_needs_no_sweep():
     cfg = hydra_composed()
     assert "sweep" not in cfg.hydra.runtime.choices
     assert not cfg.hydra.sweeper.params
 
 
+@pytest.mark.slow
 def test_local_launcher_is_joblib_with_two_jobs():
     cfg = hydra_composed("hydra/launcher=local")
     assert cfg.hydra.launcher._target_.endswith("JoblibLauncher")
     assert cfg.hydra.launcher.n_jobs == 2
 
 
+@pytest.mark.slow
 def test_slurm_launcher_composes():
     # the extra slurm, which make setup installs (uv sync --all-extras): missing is a failure, not a skip
     import hydra_plugins.hydra_submitit_launcher  # noqa: F401
