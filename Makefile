@@ -28,7 +28,7 @@ setup: $(VENV)/.synced  ## create .venv from uv.lock
 test: setup  ## run the test suite
 	$(BIN)/python -m pytest
 
-test-fast: setup  ## the tests not marked slow (the edit loop, about 30 s); `make test` runs them all
+test-fast: setup  ## the tests not marked slow (the edit loop, about 20 s); `make test` runs them all
 	$(BIN)/python -m pytest -m "not slow"
 
 lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/; mypy's ([tool.mypy]) on the library and the pipeline
