@@ -366,12 +366,10 @@ def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_pa
     assert not (out / "summary.json").exists()
 
 
-def _ignores_sigint(pid: int) -> bool:
-    """The process ignores SIGINT (its SigIgn mask in /proc/<pid>/status)."""
-    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
-        if line.startswith("SigIgn:"):
-            return bool(int(line.split()[1], 16) & (1 << (signal.SIGINT - 1)))
-    raise AssertionError(f"/proc/{pid}/status has no SigIgn line")
+def _default_sigint() -> None:
+    """SIGINT at its default in a child, as a terminal starts it (a caller that ignores it, as a background job of
+    a non-interactive shell does, passes SIG_IGN on, and a Python started so never raises KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _cmdline(pid: int) -> str:
@@ -534,7 +532,7 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
                             # as from a terminal: SIGINT at its default. A caller that ignores it (a background job
                             # of a non-interactive shell, as `make test &` in a script) would pass SIG_IGN on, and
                             # a Python started with SIGINT ignored never installs its KeyboardInterrupt handler
-                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+                            preexec_fn=_default_sigint)
     try:
         _read_until(proc.stdout, "numerics", 60)  # the stage's first line (numerics: ... or its warning)
         wait_for(lambda: len([p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]) == 2, 60,
@@ -543,10 +541,7 @@ def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_pa
         # during that import, printed a BrokenPipeError traceback (1 run in 5 on a loaded machine)
         workers = [p for p in pids_with_parent(proc.pid) if "spawn_main" in _cmdline(p)]
         assert all(b"MUJOCO_GL=disable" in Path(f"/proc/{p}/environ").read_bytes().split(b"\0") for p in workers)
-        # the stage ignores SIGINT for the moment it starts its workers (so that they inherit SIG_IGN): send the
-        # Ctrl-C once it listens again, which its SigIgn mask shows
-        wait_for(lambda: not _ignores_sigint(proc.pid), 60, "the stage to listen for SIGINT again")
-        time.sleep(1.0)
+        # at once, maybe while the stage still starts its workers (SIGINT blocked then: delivered afterwards)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does: the whole foreground group
         stdout, stderr = proc.communicate(timeout=60)
     finally:
@@ -568,6 +563,41 @@ def _group_alive(pgid: int) -> bool:
     except ProcessLookupError:
         return False
     return True
+
+
+_CTRL_C_WHILE_SPAWNING = """
+import contextlib, os, signal, sys
+import numpy as np
+from zpolicy import SumController, parallel
+from zpolicy.learn import LearnerConfig
+from zpolicy.plants.cartpole import CartPole
+
+spawning = parallel._environment
+
+@contextlib.contextmanager
+def ctrl_c_while_spawning(values):
+    with spawning(values):  # inside the window in which the pool starts its workers
+        os.kill(os.getpid(), signal.SIGINT)
+        yield
+
+parallel._environment = ctrl_c_while_spawning
+try:
+    parallel.train_parallel(CartPole(), SumController((2, 2), 2.0), np.zeros(6), [0.5, 0.05],
+                            LearnerConfig(trials_per_update=4, updates=200, horizon=100), 0, [0, 1], workers=2)
+except KeyboardInterrupt:
+    print("interrupted")
+    sys.exit(130)
+print("trained to the end")
+"""
+
+
+@pytest.mark.slow
+def test_a_ctrl_c_while_the_workers_start_is_not_lost():
+    """The pool started its workers with SIGINT ignored (so that they inherit SIG_IGN): a Ctrl-C in that window
+    was lost and the stage trained to the end. Blocked instead, it is delivered once the workers are up."""
+    res = run_python(["-c", _CTRL_C_WHILE_SPAWNING], timeout=120, preexec_fn=_default_sigint)
+    assert (res.returncode, res.stdout.strip()) == (130, "interrupted"), (res.returncode, res.stdout, res.stderr)
+    assert "Traceback" not in res.stderr, res.stderr
 
 
 def test_a_run_without_a_single_step_is_counted():

@@ -7,7 +7,6 @@ import contextlib
 import multiprocessing as mp
 import os
 import signal  # the standard library's (SIGINT), not scipy.signal
-import threading
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
@@ -101,20 +100,17 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
                                   initargs=(os.getpid(),))
     try:
-        # map starts the workers now; started while SIGINT is ignored, they ignore it from their first
-        # instruction (an ignored signal stays ignored across exec), before their initializer runs
-        # (signal.signal works in the main thread only, and a handler not set from Python, None, could not
-        # be put back: then the initializer alone makes the workers ignore it)
-        previous = signal.getsignal(signal.SIGINT)
-        ignore = previous is not None and threading.current_thread() is threading.main_thread()
-        if ignore:
-            signal.signal(signal.SIGINT, signal.SIG_IGN)
+        # map starts the workers now, with SIGINT blocked in this thread: they inherit the mask (across fork and
+        # exec), so a Ctrl-C cannot interrupt one before its initializer ignores SIGINT (which discards the
+        # pending signal), and a Ctrl-C meant for this process is not lost: blocked, not ignored, it is
+        # delivered when the mask is put back (or at once to a thread that does not block it), and the
+        # KeyboardInterrupt ends the workers below (a mask is per thread; unlike a handler, any thread may set it)
+        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
         try:
             with _environment(_WORKER_ENV):
                 results = pool.map(_worker, jobs)
         finally:
-            if ignore:
-                signal.signal(signal.SIGINT, previous)
+            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
         parts = list(results)
     except BaseException:
         # interrupted, or a worker failed: end the other workers now rather than wait for their training
