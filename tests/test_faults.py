@@ -566,7 +566,7 @@ def _group_alive(pgid: int) -> bool:
 
 
 _CTRL_C_WHILE_SPAWNING = """
-import contextlib, os, signal, sys
+import contextlib, os, signal, sys, time
 import numpy as np
 from zpolicy import SumController, parallel
 from zpolicy.learn import LearnerConfig
@@ -574,11 +574,30 @@ from zpolicy.plants.cartpole import CartPole
 
 spawning = parallel._environment
 
+def workers():
+    found = []
+    for pid in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            if int(open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[1]) == os.getpid() \
+                    and "spawn_main" in open(f"/proc/{pid}/cmdline").read():
+                found.append(pid)
+        except (OSError, IndexError):
+            pass
+    return found
+
+def sigint_set_up(pid):  # Python's handler installed (caught) or ignored: a Python that has started
+    lines = [line.split() for line in open(f"/proc/{pid}/status") if line.startswith(("SigCgt:", "SigIgn:"))]
+    return any(int(mask, 16) & (1 << (signal.SIGINT - 1)) for _, mask in lines)
+
 @contextlib.contextmanager
 def ctrl_c_while_spawning(values):
     with spawning(values):  # inside the window in which the pool starts its workers
-        os.kill(os.getpid(), signal.SIGINT)
         yield
+        deadline = time.monotonic() + 60
+        while not (len(found := workers()) == 2 and all(sigint_set_up(p) for p in found)):
+            assert time.monotonic() < deadline, "no two starting workers"
+            time.sleep(0.002)
+        os.killpg(0, signal.SIGINT)  # a terminal's Ctrl-C: to this process and its starting workers
 
 parallel._environment = ctrl_c_while_spawning
 try:
@@ -594,8 +613,10 @@ print("trained to the end")
 @pytest.mark.slow
 def test_a_ctrl_c_while_the_workers_start_is_not_lost():
     """The pool started its workers with SIGINT ignored (so that they inherit SIG_IGN): a Ctrl-C in that window
-    was lost and the stage trained to the end. Blocked instead, it is delivered once the workers are up."""
-    res = run_python(["-c", _CTRL_C_WHILE_SPAWNING], timeout=120, preexec_fn=_default_sigint)
+    was lost and the stage trained to the end. Blocked as well, it is delivered once the workers are up; it
+    reaches the starting workers too (sent once their Python has set up its signals), without a traceback."""
+    res = run_python(["-c", _CTRL_C_WHILE_SPAWNING], timeout=120, preexec_fn=_default_sigint,
+                     start_new_session=True)
     assert (res.returncode, res.stdout.strip()) == (130, "interrupted"), (res.returncode, res.stdout, res.stderr)
     assert "Traceback" not in res.stderr, res.stderr
 

@@ -10,6 +10,7 @@ per level, instead of leaving work that writes results nobody is waiting for.
 from __future__ import annotations
 
 import os
+import signal
 import sys
 import threading
 import time
@@ -61,5 +62,13 @@ def watch_parent(parent: int | None = None, interval: float = 0.5) -> None:
                 stop()
 
     thread = threading.Thread(target=poll, name="zpolicy-watch-parent", daemon=True)
-    thread.start()
+    # started with SIGINT blocked (a thread inherits its creator's mask), it never takes a Ctrl-C meant for the
+    # main thread: the kernel hands a process's signal to a thread that does not block it, and while
+    # :func:`zpolicy.parallel.train_parallel` starts its workers the main thread blocks and ignores SIGINT, so
+    # that the signal waits for it instead of being dropped here
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        thread.start()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
     _watching.append(thread)

@@ -7,6 +7,7 @@ import contextlib
 import multiprocessing as mp
 import os
 import signal  # the standard library's (SIGINT), not scipy.signal
+import threading
 from collections.abc import Iterable
 from typing import TYPE_CHECKING
 
@@ -100,17 +101,26 @@ def train_parallel(plant: Plant, controller: SumController, theta0: ArrayLike, s
     pool = cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx, initializer=_start_worker,
                                   initargs=(os.getpid(),))
     try:
-        # map starts the workers now, with SIGINT blocked in this thread: they inherit the mask (across fork and
-        # exec), so a Ctrl-C cannot interrupt one before its initializer ignores SIGINT (which discards the
-        # pending signal), and a Ctrl-C meant for this process is not lost: blocked, not ignored, it is
-        # delivered when the mask is put back (or at once to a thread that does not block it), and the
-        # KeyboardInterrupt ends the workers below (a mask is per thread; unlike a handler, any thread may set it)
-        previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        # map starts the workers now, with SIGINT ignored and blocked in this thread. Ignored: the workers inherit
+        # SIG_IGN (it stays across exec), so no Ctrl-C interrupts one before its initializer runs (a worker's
+        # mask is not inherited: a spawned Python starts with none). Blocked: a Ctrl-C meant for this process
+        # waits (Linux never drops a blocked signal as ignored) and is delivered once the handler is back, so
+        # it is not lost. The handler is put back only where Python set it (signal.signal works in the main
+        # thread only; None is a handler not set from Python): elsewhere the initializer alone ignores SIGINT.
+        # Left open: a signal between the two calls below (microseconds), and one taken by a thread started
+        # before this that does not block SIGINT (zpolicy.lifeline's watcher blocks it).
+        previous = signal.getsignal(signal.SIGINT)
+        ignore = previous is not None and threading.current_thread() is threading.main_thread()
+        mask = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        if ignore:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)
         try:
             with _environment(_WORKER_ENV):
                 results = pool.map(_worker, jobs)
         finally:
-            signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+            if ignore:
+                signal.signal(signal.SIGINT, previous)
+            signal.pthread_sigmask(signal.SIG_SETMASK, mask)  # a pending Ctrl-C is delivered here
         parts = list(results)
     except BaseException:
         # interrupted, or a worker failed: end the other workers now rather than wait for their training
