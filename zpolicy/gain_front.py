@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .references import N_GAINS, _check_count, _check_start  # the static-gain search's own checks
+
 if TYPE_CHECKING:  # imported when called, as zpolicy.references does
     from .plants.cartpole import CartPole
 
 __all__ = ["FrontPoint", "region_constrained_gain", "gain_front"]
-
-N_GAINS = 4  # one per state entry (x, angle, x_dot, angle_dot)
 
 
 @dataclass(frozen=True)
@@ -118,21 +118,16 @@ def region_constrained_gain(plant: CartPole, start: ArrayLike, horizon: int, bou
     """
     from scipy import optimize
 
-    start = np.asarray(start, dtype=float)
-    if start.shape not in ((2,), (4,)) or not np.all(np.isfinite(start)):
-        raise ValueError(f"start must be (x, angle) or (x, angle, x_dot, angle_dot), finite, got {start.tolist()}")
+    start = _check_start(start)
     region = np.atleast_2d(np.asarray(region_starts, dtype=float))
     if region.ndim != 2 or region.shape[1] != start.size or region.shape[0] < 1 or not np.all(np.isfinite(region)):
         raise ValueError(f"region_starts must be (N, {start.size}) finite rows like start, got shape {region.shape}")
     bounds = np.asarray(bounds, dtype=float)
     if bounds.shape != (N_GAINS, 2) or not np.all(np.isfinite(bounds)) or not np.all(bounds[:, 0] < bounds[:, 1]):
         raise ValueError(f"bounds must be ({N_GAINS}, 2) finite rows (low, high), low < high, got {bounds.tolist()}")
-    for name, value, minimum in (("horizon", horizon, 1), ("maxiter", maxiter, 0), ("popsize", popsize, 1)):
-        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-            raise ValueError(f"{name} must be an integer >= {minimum}, got {value!r}")
-    region_horizon = horizon if region_horizon is None else region_horizon
-    if isinstance(region_horizon, bool) or not isinstance(region_horizon, (int, np.integer)) or region_horizon < 1:
-        raise ValueError(f"region_horizon must be an integer >= 1, got {region_horizon!r}")
+    horizon, maxiter, popsize = (_check_count(horizon, "horizon", 1), _check_count(maxiter, "maxiter", 0),
+                                 _check_count(popsize, "popsize", 1))
+    region_horizon = _check_count(horizon if region_horizon is None else region_horizon, "region_horizon", 1)
     if not (isinstance(floor, (int, float)) and 0.0 <= floor <= 1.0):
         raise ValueError(f"floor must be in [0, 1], got {floor!r}")
     if x0 is not None:
