@@ -10,7 +10,7 @@ export PATH := $(CURDIR)/$(BIN):$(PATH)
 export UV_PROJECT_ENVIRONMENT := $(CURDIR)/$(VENV)
 export DVC_NO_ANALYTICS := 1
 
-.PHONY: all setup test test-fast lint repro smoke bench params diff clean studies robust timings docs
+.PHONY: all setup test test-fast test-smoke lint repro smoke bench params diff clean studies robust timings docs
 
 all: test
 
@@ -25,11 +25,14 @@ $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
 
 setup: $(VENV)/.synced  ## create .venv from uv.lock
 
-test: setup  ## run the test suite
-	$(BIN)/python -m pytest
+test: setup  ## run the test suite (tests/ but tests/smoke/; about 1.5 min on 2 cores)
+	$(BIN)/python -m pytest --ignore=tests/smoke
 
-test-fast: setup  ## the tests not marked slow (the edit loop, about 20 s); `make test` runs them all
-	$(BIN)/python -m pytest -m "not slow"
+test-fast: setup  ## the tests not marked slow (the edit loop, about 15 s); `make test` runs them all
+	$(BIN)/python -m pytest --ignore=tests/smoke -m "not slow"
+
+test-smoke: setup  ## the tests of the DVC pipeline (tests/smoke/: one probed smoke `dvc repro` in a copy, about 4 min; .ci/run)
+	$(BIN)/python -m pytest tests/smoke
 
 lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/; mypy's ([tool.mypy]) on the library and the pipeline
 	$(BIN)/ruff check zpolicy pipeline tests ci

@@ -12,7 +12,7 @@
 # length and the shorter repeats one, which DVC reads once (docs/layout.md, "Stage names").
 # Its deps: are exactly the files of zpolicy/ and pipeline/ it imports (at run time, lazy imports
 # included) and opens (the MJCF files), plus its data inputs; its params: exactly the keys it
-# reads. tests/test_dvc_deps.py records both in a smoke `dvc repro` and holds this file to them,
+# reads. tests/smoke/test_dvc_deps.py records both in a smoke `dvc repro` and holds this file to them,
 # so a change reruns exactly the stages it can affect, and a new module reruns none; when that
 # test fails after a change of imports, it prints each stage's missing and extra deps. A plant is
 # a package (zpolicy/plants/<plant>/: its code and MJCF), so that a foreach item names it in one

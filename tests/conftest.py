@@ -96,14 +96,14 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
     return subprocess.CompletedProcess(["python", *map(str, args)], status, out.getvalue(), err.getvalue())
 
 
-# Files by their wall time in the suite, longest first (pytest --durations; tests/test_dvc_deps.py is a
-# smoke `dvc repro`, about 6 minutes), handed out in this order (pyproject.toml: --dist loadfile
-# --no-loadscope-reorder). pytest-xdist starts each worker with two files, so the third is a short one: the
-# worker that runs tests/test_dvc_deps.py holds no long file back until that one ends.
+# Files by their wall time in the suite, longest first (pytest --durations), handed out in this order
+# (pyproject.toml: --dist loadfile --no-loadscope-reorder). pytest-xdist starts each worker with two files,
+# so the third is a short one: the worker that runs the longest holds no long file back until that one ends.
+# tests/smoke/ (`make test-smoke`: the one smoke `dvc repro`, about 3 minutes, and a single-stage one) starts
+# with tests/smoke/test_dvc_deps.py for the same reason.
 LONGEST_FIRST = ("test_dvc_deps.py", "test_faults.py", "test_annotations.py", "test_studies.py", "test_pipeline.py",
-                 "test_docs.py", "test_policy_stages.py", "test_configured.py", "test_play.py",
-                 "test_readme_commands.py", "test_sweeps.py", "test_in_process.py", "test_numerics.py",
-                 "test_media.py")
+                 "test_configured.py", "test_docs.py", "test_play.py", "test_policy_stages.py", "test_sweeps.py",
+                 "test_in_process.py", "test_numerics.py", "test_readme_commands.py", "test_media.py")
 
 
 def pytest_collection_modifyitems(items):

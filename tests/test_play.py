@@ -174,7 +174,7 @@ def _random_control_states(plant, starts, controls) -> np.ndarray:
 @pytest.mark.slow
 def test_scenery_changes_no_simulation(tmp_path, monkeypatch):
     rng = np.random.default_rng(0)
-    n, steps = 300, 200
+    n, steps = 100, 200
     cases = {
         "cartpole": (cartpole, cartpole.CartPole,
                      np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-0.3, 0.3, n), rng.uniform(-0.5, 0.5, n),

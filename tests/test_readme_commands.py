@@ -9,11 +9,10 @@ found`` or ``ModuleNotFoundError: omegaconf``), because the stage commands in ``
 environment (no VIRTUAL_ENV, no PYTHONPATH), from the repository root, as the pages write it.
 
 Cheap commands run: the config-error examples (their output is compared with the page's), the
-``--validate`` check, ``--help`` of the other stages the pages name, and, in a temporary copy of
-the repository, the smoke composition, every stage command as DVC expands it and a real
-``dvc repro`` of one cheap stage. Expensive ones (training, sweeps, the whole pipeline) are only
-checked for an executable and a module that exist; the whole smoke pipeline runs the same way in
-``.ci/run`` (``ci/smoke.py check``, also with ``.venv/bin`` off PATH).
+``--validate`` check and ``--help`` of the other stages the pages name. Expensive ones (training,
+sweeps, the whole pipeline) are only checked for an executable and a module that exist; the pages'
+single-stage ``dvc repro`` runs in a copy in ``tests/smoke/test_dvc_single_stage.py``, and the whole
+smoke pipeline, also with ``.venv/bin`` off PATH, in ``tests/smoke/test_dvc_deps.py`` (``make test-smoke``).
 """
 
 from __future__ import annotations
@@ -26,8 +25,6 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
-from conftest import copy_worktree
-
 from conftest import ROOT
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
@@ -151,40 +148,3 @@ def test_cheap_commands_run():
     for cmd, res in run_all(cmds).items():
         assert res.returncode == 0, f"{cmd}: exit {res.returncode}\n{res.stderr[-2000:]}"
         assert "Traceback" not in res.stderr, f"{cmd}:\n{res.stderr[-2000:]}"
-
-
-def copy_of_the_repository(dest: Path) -> Path:
-    """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in."""
-    copy_worktree(dest)
-    subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
-    (dest / ".venv").symlink_to((ROOT / ".venv").resolve(), target_is_directory=True)
-    return dest
-
-
-@pytest.mark.slow
-def test_dvc_runs_the_stage_commands_without_the_venv_on_path(tmp_path):
-    """In a copy: the pages' smoke composition, then the stage commands as DVC expands them, then one stage.
-
-    Every stage command must start with an interpreter that exists (none is looked up on PATH), and
-    ``.venv/bin/dvc repro anchor`` -- the pages' single-stage form, on a stage that needs no
-    upstream data and takes seconds -- must run and write its output. (``dvc repro --dry render@cartpole``
-    cannot stand in for the pages' ``dvc repro render@cartpole``: from nothing, DVC's dry run stops at the
-    first stage whose inputs do not exist yet.)
-    """
-    repo = copy_of_the_repository(tmp_path / "repo")
-    compose = run(".venv/bin/python -m pipeline.tools.compose profile=smoke", cwd=repo)
-    assert compose.returncode == 0, compose.stderr[-2000:]
-
-    listing = run(".venv/bin/python -c 'from dvc.repo import Repo\n"
-                  "for s in Repo(\".\").index.stages: print(s.addressing, s.cmd, sep=\"\\t\")'", cwd=repo)
-    assert listing.returncode == 0, listing.stderr[-2000:]
-    commands = dict(line.split("\t", 1) for line in listing.stdout.splitlines() if "\t" in line)
-    assert {"anchor", "render@cartpole", "train@cartpole-reg", "report"} <= set(commands), commands
-    for name, command in commands.items():
-        exe = shlex.split(command)[0].replace("$DVC_ROOT", str(repo))
-        assert "/" in exe, f"{name} runs {exe!r} from PATH: {command}"
-        assert os.access(repo / exe, os.X_OK), f"{name} runs {exe!r}, which does not exist: {command}"
-
-    stage = run(".venv/bin/dvc repro anchor", cwd=repo)
-    assert stage.returncode == 0, f"`dvc repro anchor` failed:\n{stage.stdout[-3000:]}\n{stage.stderr[-3000:]}"
-    assert (repo / "data" / "cartpole" / "anchor.json").is_file()

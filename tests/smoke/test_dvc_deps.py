@@ -1,6 +1,6 @@
 """dvc.yaml's deps and params are what the stages really import, open and read, no more and no less.
 
-One smoke ``dvc repro`` of the whole pipeline runs in a temporary copy with ``tests/probe`` on
+One smoke ``dvc repro`` of the whole pipeline runs in a temporary copy with ``tests/smoke/probe`` on
 PYTHONPATH: its ``sitecustomize`` records, for every stage process, the modules of ``zpolicy/``
 and ``pipeline/`` it imported (transitively, at run time, lazy imports included), the files it
 opened for reading (the MJCF files among them) and the config keys the typed config handed out.
