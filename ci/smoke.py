@@ -21,7 +21,7 @@
   learner among them) from a shell that asks for other numerics (``OTHER_NUMERICS``: another
   OpenBLAS kernel, two threads, numpy's baseline loops; the stages pin their own,
   ``pipeline/core/numerics.py``) changes no byte; any failure there fails the check too.
-  With ``--run DIR`` the check takes the smoke run that the tests made (tests/smoke/test_dvc_deps.py
+  With ``--run DIR`` the check takes the smoke run that the tests made (tests/smoke/smoke_run.py
   keeps its copy in ``$ZP_SMOKE_RUN``, prepared as here) instead of running the pipeline again;
   ``.ci/run`` does so, and falls back to its own run when the tests did not leave one.
 
@@ -313,9 +313,9 @@ def kept_run(run_dir: Path):
     """The tests' smoke copy (:func:`keep_run`) as :func:`smoke_run` yields it; it is removed afterwards."""
     info = json.loads((run_dir.parent / f"{run_dir.name}.json").read_text())
     log = run_dir.parent / f"{run_dir.name}.log"
-    print(f"smoke: checking the tests' smoke run in {run_dir} (tests/smoke/test_dvc_deps.py)", flush=True)
+    print(f"smoke: checking the tests' smoke run in {run_dir} (tests/smoke/smoke_run.py)", flush=True)
     try:
-        yield run_dir, [f"the smoke run is the one tests/smoke/test_dvc_deps.py made in a copy of this commit "
+        yield run_dir, [f"the smoke run is the one tests/smoke/smoke_run.py made in a copy of this commit "
                         f"({run_dir})"], info["seconds"], log
     finally:
         shutil.rmtree(run_dir, ignore_errors=True)
@@ -342,7 +342,7 @@ def check(out: Path, keep: bool, run_dir: Path | None = None) -> int:
         (out / stale).unlink(missing_ok=True)
     fallback = []
     if run_dir is not None and not (run_dir.is_dir() and (run_dir.parent / f"{run_dir.name}.json").is_file()):
-        fallback = [f"no smoke run of the tests in {run_dir} (tests/smoke/test_dvc_deps.py did not run): ran it here"]
+        fallback = [f"no smoke run of the tests in {run_dir} (tests/smoke/smoke_run.py did not run): ran it here"]
         run_dir = None
     try:
         with (kept_run(run_dir) if run_dir is not None else smoke_run(keep)) as (repo, notes, seconds, log):
@@ -427,7 +427,7 @@ def main(argv=None) -> int:
     c = sub.add_parser("check", help="smoke run + diff + verdict against reports/smoke/ (CI)")
     c.add_argument("--out", type=Path, default=ROOT / "reports" / "diff" / "ci", help="report directory")
     c.add_argument("--run", type=Path, default=None,
-                   help="check this smoke run (the copy tests/smoke/test_dvc_deps.py keeps in $ZP_SMOKE_RUN) "
+                   help="check this smoke run (the copy tests/smoke/smoke_run.py keeps in $ZP_SMOKE_RUN) "
                         "instead of running the pipeline; missing, the check runs it")
     sub.add_parser("update", help="smoke run, then rewrite reports/smoke/ from it (make smoke)")
     args = parser.parse_args(argv)

@@ -97,13 +97,15 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
 
 
 # Files by their wall time in the suite, longest first (pytest --durations), handed out in this order
-# (pyproject.toml: --dist loadfile --no-loadscope-reorder). pytest-xdist starts each worker with two files,
-# so the third is a short one: the worker that runs the longest holds no long file back until that one ends.
-# tests/smoke/ (`make test-smoke`: the one smoke `dvc repro`, about 3 minutes, and a single-stage one) starts
-# with tests/smoke/test_dvc_deps.py for the same reason.
-LONGEST_FIRST = ("test_dvc_deps.py", "test_faults.py", "test_annotations.py", "test_studies.py", "test_pipeline.py",
-                 "test_configured.py", "test_docs.py", "test_play.py", "test_policy_stages.py", "test_sweeps.py",
-                 "test_in_process.py", "test_numerics.py", "test_readme_commands.py", "test_media.py")
+# (pyproject.toml: --dist loadfile --no-loadscope-reorder). pytest-xdist starts each worker with one file and
+# then gives each a second, so the third is a short one: the worker that runs the longest holds no long file
+# back until that one ends. In tests/smoke/ (`make test-smoke`) the first worker runs the session's smoke
+# `dvc repro` (test_dvc_deps.py), the second waits for it and then adds a plant to a copy of it
+# (test_added_plant.py) while the first checks the deps and the single-stage run.
+LONGEST_FIRST = ("test_dvc_deps.py", "test_added_plant.py", "test_faults.py", "test_annotations.py",
+                 "test_studies.py", "test_pipeline.py", "test_configured.py", "test_docs.py", "test_play.py",
+                 "test_policy_stages.py", "test_sweeps.py", "test_in_process.py", "test_numerics.py",
+                 "test_readme_commands.py", "test_media.py")
 
 
 def pytest_collection_modifyitems(items):

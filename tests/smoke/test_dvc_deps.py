@@ -1,10 +1,8 @@
 """dvc.yaml's deps and params are what the stages really import, open and read, no more and no less.
 
-One smoke ``dvc repro`` of the whole pipeline runs in a temporary copy with ``tests/smoke/probe`` on
-PYTHONPATH: its ``sitecustomize`` records, for every stage process, the modules of ``zpolicy/``
-and ``pipeline/`` it imported (transitively, at run time, lazy imports included), the files it
-opened for reading (the MJCF files among them) and the config keys the typed config handed out.
-Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
+The session's probed smoke ``dvc repro`` (``tests/smoke/smoke_run.py``) records, for every stage process,
+the modules of ``zpolicy/`` and ``pipeline/`` it imported, the files it opened for reading and the config
+keys it read. Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
 
 - its code deps (under ``zpolicy/`` and ``pipeline/``) are exactly those files: nothing missing,
   and no folder wider than what it imports;
@@ -12,31 +10,20 @@ Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
 - every config key it read is in its ``params:``, and every ``params:`` entry is read (by the
   stage, or for a ``foreach`` entry by one of its items);
 - adding a module that no stage imports leaves every stage cached; changing a module makes stale
-  exactly the stages that import it.
+  exactly the stages that import it (in a copy of the reproduced repository).
 
-With ``ZP_SMOKE_RUN=<dir>`` (``.ci/run``), the reproduced copy is kept there, and the smoke check
-(``ci/smoke.py check --run <dir>``) diffs this run against the committed smoke results instead of
-running the pipeline once more.
+A plant added by configuration alone: ``tests/smoke/test_added_plant.py``.
 """
 
 from __future__ import annotations
 
 import json
 import os
-import shlex
-import subprocess
-import sys
-import time
 from pathlib import Path
 
 import pytest
+from smoke_run import dvc_status, own_copy, probed  # noqa: F401  (probed: the session's smoke run, a fixture)
 
-from conftest import BIN, PY, ROOT, copy_worktree
-
-sys.path.insert(0, str(ROOT / "ci"))
-import smoke as ci_smoke  # noqa: E402  (ci/smoke.py: the smoke check's copy and its snapshot)
-
-PROBE = Path(__file__).resolve().parent / "probe"
 CODE = ("pipeline/", "zpolicy/")
 # keys a stage is handed by dvc.yaml's command line or that steer only how it runs, never what it writes
 # (configured: every stage checks its keys against the experiments it is handed; dvc.yaml's foreach reads it)
@@ -45,61 +32,6 @@ PLUMBING = {"exp", "variant", "in_dir", "out_dir", "timings", "progress", "resum
 # files a stage reads that are not its inputs: the params file (its keys are the params: entries) and
 # dvc.lock (read to refuse overwriting another stage's outputs; pipeline.core.io)
 NOT_INPUTS = {"params.yaml", "dvc.lock"}
-
-
-def _env(repo: Path, probe_dir: Path | None = None) -> dict:
-    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "DVC_ROOT", "HYDRA_FULL_ERROR")}
-    env.update(DVC_NO_ANALYTICS="1", GIT_TERMINAL_PROMPT="0", PYTHONPATH=str(repo))
-    if probe_dir is not None:
-        env.update(PYTHONPATH=f"{PROBE}{os.pathsep}{repo}", ZPOLICY_PROBE_DIR=str(probe_dir))
-    return env
-
-
-def _run(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subprocess.CompletedProcess:
-    res = subprocess.run(args, cwd=repo, env=_env(repo, probe_dir), capture_output=True, text=True, timeout=timeout)
-    assert res.returncode == 0, f"{' '.join(map(str, args))}:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}"
-    return res
-
-
-def _git(repo: Path, *args: str) -> None:
-    subprocess.run(["git", "-c", "user.email=t@localhost", "-c", "user.name=t", *args], cwd=repo, check=True,
-                   capture_output=True)
-
-
-def dvc_status(repo: Path) -> set:
-    """The stages ``dvc status`` finds stale."""
-    return set(json.loads(_run([str(BIN / "dvc"), "status", "--json"], repo).stdout or "{}"))
-
-
-@pytest.fixture(scope="module")
-def probed(tmp_path_factory):
-    """(repo copy, {stage: probe record}, {stage: DVC stage}) after a probed smoke ``dvc repro``."""
-    from dvc.repo import Repo
-
-    base = tmp_path_factory.mktemp("deps")
-    repo = copy_worktree(base / "repo")
-    ci_smoke.prepare(repo)  # as ci/smoke.py prepares its copy: no dvc.lock, no generated outputs, one commit
-    _run([PY, "-m", "pipeline.tools.compose", "profile=smoke"], repo)
-    probe_dir = base / "probe"
-    probe_dir.mkdir()
-    start = time.perf_counter()
-    res = _run([str(BIN / "dvc"), "repro"], repo, probe_dir)
-    if os.environ.get("ZP_SMOKE_RUN"):  # .ci/run: the smoke check diffs this run instead of running its own
-        kept = Path(os.environ["ZP_SMOKE_RUN"])
-        ci_smoke.keep_run(repo, kept, time.perf_counter() - start)
-        (kept.parent / f"{kept.name}.log").write_text(f"$ dvc repro (tests/test_dvc_deps.py, probed)\n{res.stdout}"
-                                                        f"{res.stderr}")
-    stages = {s.name: s for s in Repo(str(repo)).index.stages}
-    by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
-    records = {}
-    for path in sorted(probe_dir.glob("*.json")):
-        record = json.loads(path.read_text())
-        name = by_argv.get(tuple(record["argv"][1:]))
-        if name is not None:
-            assert name not in records, f"{name} ran twice"
-            records[name] = record
-    assert set(records) == set(stages), f"stages without a probe record: {sorted(set(stages) - set(records))}"
-    return repo, records, stages
 
 
 def _rel(repo: Path, paths) -> set:
@@ -188,8 +120,9 @@ def test_params_are_exactly_the_keys_each_stage_reads(probed):
 
 
 @pytest.mark.slow
-def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly_its_importers(probed):
-    repo, records, stages = probed
+def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly_its_importers(probed, tmp_path):
+    shared, records, _ = probed
+    repo = own_copy(shared, tmp_path / "repo")
     assert dvc_status(repo) == set(), "the smoke run left a stale stage"
     for new in ("zpolicy/plants/new_plant/__init__.py", "zpolicy/new_module.py", "pipeline/experiments/newexp.py",
                 "pipeline/tools/new_tool.py"):
@@ -203,43 +136,9 @@ def test_a_new_module_leaves_every_stage_cached_and_a_changed_one_reruns_exactly
         before = path.read_bytes()
         path.write_bytes(before + (b"\n<!-- changed -->\n" if changed.endswith(".xml") else b"\n# changed\n"))
         try:
-            importers = {n for n, r in records.items() if changed in code_closure(repo, r)}
+            importers = {n for n, r in records.items() if changed in code_closure(shared, r)}
             assert importers, f"no stage imports {changed}: pick another module for this test"
             assert dvc_status(repo) == importers, changed
         finally:
             path.write_bytes(before)
     assert dvc_status(repo) == set()
-
-
-@pytest.mark.slow
-def test_a_plant_added_by_configuration_alone_runs_and_stales_only_its_own_stages(probed):
-    """One YAML file and one list entry in conf/config.yaml: no Python, no dvc.yaml edit (issue 21)."""
-    repo, _, _ = probed
-    assert dvc_status(repo) == set()
-    text = (repo / "conf/experiment/inverted_pendulum.yaml").read_text()
-    (repo / "conf/experiment/pendulum_copy.yaml").write_text(
-        text.replace("env_id: InvertedPendulum-v5", "env_id: null")
-        .replace("configured.inverted_pendulum: configured", "configured.pendulum_copy: configured"))
-    config = repo / "conf/config.yaml"
-    config.write_text(config.read_text().replace(
-        "  - experiment@inverted_double_pendulum: inverted_double_pendulum",
-        "  - experiment@inverted_double_pendulum: inverted_double_pendulum\n"
-        "  - experiment@pendulum_copy: pendulum_copy"))
-    smoke = (repo / "conf/profile/smoke.yaml").read_text()
-    block = smoke[smoke.index("inverted_pendulum:"):smoke.index("inverted_double_pendulum:")]
-    (repo / "conf/profile/smoke.yaml").write_text(smoke + block.replace("inverted_pendulum:", "pendulum_copy:"))
-    _run([PY, "-m", "pipeline.tools.compose", "profile=smoke"], repo)
-    new = {f"{g}@pendulum_copy"
-           for g in ("demonstrate_model", "imitate_model", "train_model", "analyse_model", "generalise_model",
-                         "references_model", "score",
-                     "media_model", "render_model")}
-    assert dvc_status(repo) == new | {"gym_metrics"}
-    _run([str(BIN / "dvc"), "repro"], repo)
-    assert dvc_status(repo) == set()
-    score = json.loads((repo / "data/gym/pendulum_copy/score.json").read_text())
-    assert score == {"env_id": None, "experiment": "pendulum_copy", "scored": False}  # not scored, recorded
-    gym = json.loads((repo / "reports/metrics/gym.json").read_text())["gym"]
-    assert sorted(gym) == ["InvertedDoublePendulum-v5", "InvertedPendulum-v5"]
-    assert (repo / "reports/media/pendulum_copy.gif").stat().st_size > 0  # its clip, named in the report
-    report = (repo / "reports/REPORT.md").read_text()
-    assert "(media/pendulum_copy.gif)" in report and "(figures/pendulum_copy_learning.png)" in report

@@ -1,4 +1,4 @@
-"""A probe of what a pipeline stage really reads: put this folder on PYTHONPATH (tests/smoke/test_dvc_deps.py).
+"""A probe of what a pipeline stage really reads: put this folder on PYTHONPATH (tests/smoke/smoke_run.py).
 
 Active only in a process started as ``python -m pipeline.stages.<stage>`` with ``ZPOLICY_PROBE_DIR`` set.
 At exit it writes ``<ZPOLICY_PROBE_DIR>/<pid>.json``:
