@@ -119,14 +119,10 @@ def test_bad_certificate_settings_name_the_key(kw, key):
 ])
 @pytest.mark.slow
 def test_bad_certificate_config_is_one_line_before_any_work(override, message, tmp_path):
-    import subprocess
-    import sys
+    from conftest import run_in_process
 
-    from pipeline.core.app import ROOT
-
-    res = subprocess.run([sys.executable, "-m", "pipeline.stages.train", "exp=cartpole", f"out_dir={tmp_path / 'out'}",
-                          f"in_dir={tmp_path}", override, f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT,
-                         capture_output=True, text=True, timeout=120)
+    res = run_in_process(["-m", "pipeline.stages.train", "exp=cartpole", f"out_dir={tmp_path / 'out'}",
+                          f"in_dir={tmp_path}", override, f"hydra.run.dir={tmp_path / 'run'}"])
     assert res.returncode == 2, res.stderr
     assert message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     assert not (tmp_path / "out").exists()

@@ -30,7 +30,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from conftest import ROOT
+from conftest import ROOT, run_in_process
 
 DOCS = ROOT / "docs"
 README = ROOT / "README.md"
@@ -198,8 +198,7 @@ def test_shell_overrides_compose(tmp_path):
                 runs.append((block_id(block), cmd, overrides))
     assert len(runs) >= 2, runs
     for number, (where, cmd, overrides) in enumerate(runs):
-        res = subprocess.run([sys.executable, "-m", "pipeline.tools.compose", *overrides, "--output",
-                              str(tmp_path / f"{number}.yaml")], cwd=ROOT, capture_output=True, text=True, timeout=300)
+        res = run_in_process(["-m", "pipeline.tools.compose", *overrides, "--output", str(tmp_path / f"{number}.yaml")])
         assert res.returncode == 0, f"{where}: `{cmd}`: the overrides {overrides} do not compose:\n{res.stderr[-2000:]}"
 
 

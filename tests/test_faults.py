@@ -70,8 +70,9 @@ def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     """Robot, fixed step of 100, guard off: one run's policy blows up in every trial (this used to end the
     stage with 'dlogpi contains NaN or inf' and no result for any run)."""
     out = tmp_path / "run"
-    res = run(["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
-               "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", f"hydra.run.dir={out}"])
+    diverging = ["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed",
+                 "learner.step_size=fixed", "learner.guard=off", "learner.learning_rate=100", "learner.updates=4"]
+    res = run_here([*diverging, f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
     with np.load(out / "history.npz") as h:
@@ -85,9 +86,7 @@ def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     assert ev.shape[1] == 5 and np.all(np.isfinite(radius)) and np.all(np.isfinite(ev))
     # the run that stayed finite went on exactly as it does alone: the diverging run did not touch it
     alone = tmp_path / "alone"
-    res = run(["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed", "learner.step_size=fixed",
-               "learner.guard=off", "learner.learning_rate=100", "learner.updates=4", "train.runs=1",
-               f"hydra.run.dir={alone}"])
+    res = run_here([*diverging, "train.runs=1", f"hydra.run.dir={alone}"])
     assert res.returncode == 0, res.stderr[-3000:]
     assert ok.tolist() == [True, False], "seed 0 no longer the finite one: pick the seeds anew"
     with np.load(out / "history.npz") as both, np.load(alone / "history.npz") as one:

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from zpolicy.policy_file import read
-from conftest import SMOKE, run_python
+from conftest import SMOKE, run_in_process
 
 
-
-def run(args, timeout=300) -> subprocess.CompletedProcess:
-    return run_python(["-m", *args], timeout=timeout)
+def run(args) -> subprocess.CompletedProcess:
+    """``python -m <args>`` in this process (conftest.run_in_process): workers=1 runs and refusals need no process."""
+    return run_in_process(["-m", *args])
 
 
 @pytest.fixture(scope="module")

@@ -93,17 +93,14 @@ def test_uniform_starts_cover_the_box():
 
 @pytest.mark.slow
 def test_cartpole_trials_from_the_generalisation_box(tmp_path):
-    import subprocess
-    import sys
-
+    from conftest import run_in_process
     from pipeline.core.app import ROOT
 
     for override, message in [("robot.learners.enac.trial_starts=distribution", "robot.learners.enac.trial_starts"),
                               ("robot.learners.enac.perturb=0.1", "robot.learners.enac.perturb"),
                               ("cartpole.learners.reg.perturb=1.0", "cartpole.learners.reg.perturb must be")]:
-        res = subprocess.run([sys.executable, "-m", "pipeline.stages.train", "exp=cartpole", f"in_dir={tmp_path}",
-                              f"out_dir={tmp_path / 'out'}", override, f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT,
-                             capture_output=True, text=True, timeout=120)
+        res = run_in_process(["-m", "pipeline.stages.train", "exp=cartpole", f"in_dir={tmp_path}",
+                              f"out_dir={tmp_path / 'out'}", override, f"hydra.run.dir={tmp_path / 'run'}"])
         assert res.returncode == 2 and message in res.stderr and len(res.stderr.strip().splitlines()) == 1, res.stderr
     import yaml
 
