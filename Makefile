@@ -25,13 +25,13 @@ $(VENV)/.synced: uv.lock pyproject.toml | $(UV)
 
 setup: $(VENV)/.synced  ## create .venv from uv.lock
 
-test: setup  ## run the test suite (tests/ but tests/smoke/; about 1.5 min on 2 cores)
+test: setup  ## run the test suite (tests/ but tests/smoke/; about 3 min on 2 cores)
 	$(BIN)/python -m pytest --ignore=tests/smoke
 
 test-fast: setup  ## the tests not marked slow (the edit loop, about 15 s); `make test` runs them all
 	$(BIN)/python -m pytest --ignore=tests/smoke -m "not slow"
 
-test-smoke: setup  ## the tests of the DVC pipeline (tests/smoke/: one probed smoke `dvc repro` in a copy, about 4 min; .ci/run)
+test-smoke: setup  ## the tests of the DVC pipeline (tests/smoke/: one probed smoke `dvc repro` in a copy, about 5 min; .ci/run)
 	$(BIN)/python -m pytest tests/smoke
 
 lint: setup  ## ruff's checks ([tool.ruff] in pyproject.toml) on the library, the pipeline, the tests and ci/; mypy's ([tool.mypy]) on the library and the pipeline

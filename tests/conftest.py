@@ -217,6 +217,18 @@ def cartpole_imitation():
     return plant, np.concatenate(parts)
 
 
+def bare_env() -> dict:
+    """A login shell's environment without the project's: PATH=/usr/bin:/bin, nothing of the venv."""
+    env = {k: os.environ[k] for k in ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER") if k in os.environ}
+    return dict(env, PATH="/usr/bin:/bin", DVC_NO_ANALYTICS="1")
+
+
+def run_shell(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.CompletedProcess:
+    """``cmd`` as a shell runs it (``/bin/sh -c``) in ``cwd``, with :func:`bare_env`: a page's command as written."""
+    return subprocess.run(["/bin/sh", "-c", cmd], cwd=cwd, env=bare_env(), capture_output=True, text=True,
+                          timeout=timeout)
+
+
 def copy_worktree(dest):
     """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git); returns it."""
     import shutil

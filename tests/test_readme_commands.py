@@ -20,23 +20,17 @@ from __future__ import annotations
 import os
 import re
 import shlex
-import subprocess
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
 from conftest import ROOT
+from conftest import run_shell as run
 
 PAGES = [ROOT / "README.md", *sorted((ROOT / "docs").rglob("*.md"))]
 VENV_COMMAND = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+")  # an executable of the environment, named
 STARTS_WITH_ONE = re.compile(r"\.venv/bin/[A-Za-z0-9_-]+(\s|$)")  # a command (not prose like `.venv/bin/...`)
 PLACEHOLDER = re.compile(r"\s*\[[A-Z_]+\]")  # usage notation such as `--validate [FILE]`
-
-
-def bare_env() -> dict:
-    """A login shell's environment without the project's: PATH=/usr/bin:/bin, nothing of the venv."""
-    env = {k: os.environ[k] for k in ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER") if k in os.environ}
-    return dict(env, PATH="/usr/bin:/bin", DVC_NO_ANALYTICS="1")
 
 
 def readme_commands(text: str) -> list[dict]:
@@ -83,12 +77,6 @@ def pages_text() -> str:
 
 
 COMMANDS = [c for page in PAGES for c in readme_commands(page.read_text())]
-
-
-def run(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.CompletedProcess:
-    """``cmd`` as a shell runs it (``/bin/sh -c``), with PATH=/usr/bin:/bin."""
-    return subprocess.run(["/bin/sh", "-c", cmd], cwd=cwd, env=bare_env(), capture_output=True, text=True,
-                          timeout=timeout)
 
 
 def run_all(cmds: list[str], cwd: Path = ROOT) -> dict:

@@ -15,18 +15,7 @@ import subprocess
 from pathlib import Path
 
 from conftest import ROOT, copy_worktree
-
-
-def bare_env() -> dict:
-    """A login shell's environment without the project's: PATH=/usr/bin:/bin, nothing of the venv."""
-    env = {k: os.environ[k] for k in ("HOME", "LANG", "LC_ALL", "TMPDIR", "USER") if k in os.environ}
-    return dict(env, PATH="/usr/bin:/bin", DVC_NO_ANALYTICS="1")
-
-
-def run(cmd: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess:
-    """``cmd`` as a shell runs it (``/bin/sh -c``), with PATH=/usr/bin:/bin."""
-    return subprocess.run(["/bin/sh", "-c", cmd], cwd=cwd, env=bare_env(), capture_output=True, text=True,
-                          timeout=timeout)
+from conftest import run_shell as run
 
 
 def copy_of_the_repository(dest: Path) -> Path:
