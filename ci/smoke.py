@@ -216,7 +216,10 @@ def write_manifest(repo: Path, path: Path) -> None:
 
 
 def keep_run(repo: Path, dest: Path, seconds: float) -> None:
-    """Copy a prepared and reproduced smoke copy to ``dest`` for ``check --run`` (the tests' run, for CI)."""
+    """Copy a prepared and reproduced smoke copy to ``dest`` for ``check --run`` (the tests' run, for CI).
+
+    ``<dest>.json`` is written last: once it exists the copy is complete (``.ci/run`` starts the check then).
+    """
     shutil.rmtree(dest, ignore_errors=True)
     shutil.copytree(repo, dest, symlinks=True)
     (dest.parent / f"{dest.name}.json").write_text(json.dumps({"seconds": round(seconds, 1)}) + "\n")

@@ -70,9 +70,10 @@ def _reproduce(root: Path) -> None:
     res = run_ok([str(BIN / "dvc"), "repro"], repo, probe_dir)
     if os.environ.get("ZP_SMOKE_RUN"):  # .ci/run: the smoke check diffs this run instead of running its own
         kept = Path(os.environ["ZP_SMOKE_RUN"])
-        ci_smoke.keep_run(repo, kept, time.perf_counter() - start)
+        kept.parent.mkdir(parents=True, exist_ok=True)
         (kept.parent / f"{kept.name}.log").write_text(f"$ dvc repro (tests/smoke/smoke_run.py, probed)\n"
                                                         f"{res.stdout}{res.stderr}")
+        ci_smoke.keep_run(repo, kept, time.perf_counter() - start)  # last: its <run>.json says the copy is complete
     stages = {s.name: s for s in Repo(str(repo)).index.stages}
     by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
     records = {}
