@@ -18,13 +18,19 @@ BIN = Path(PY).parent                        # its scripts: dvc, mkdocs, ruff, m
 SMOKE = ["profile=smoke", "progress=false", "workers=1"]   # a stage at smoke size, quietly, in one process
 
 
-def run_python(args, *, cwd=ROOT, timeout: float = 300, extra_env: dict | None = None,
-               **kw) -> subprocess.CompletedProcess:
-    """``python <args>`` as a user types it, in ``cwd``: output captured as text, no ``HYDRA_FULL_ERROR`` (which
-    would add tracebacks to the one-line errors the tests read), ``extra_env`` on top of the caller's."""
+def command_env(extra_env: dict | None = None) -> dict:
+    """The caller's environment without ``HYDRA_FULL_ERROR`` (which would add tracebacks to the one-line errors
+    the tests read), ``extra_env`` on top: what :func:`run_python` and :func:`run_in_process` run a command in."""
     env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
     env.update(extra_env or {})
-    return subprocess.run([PY, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout, env=env, **kw)
+    return env
+
+
+def run_python(args, *, cwd=ROOT, timeout: float = 300, extra_env: dict | None = None,
+               **kw) -> subprocess.CompletedProcess:
+    """``python <args>`` as a user types it, in ``cwd``, in :func:`command_env`; output captured as text."""
+    return subprocess.run([PY, *args], cwd=cwd, capture_output=True, text=True, timeout=timeout,
+                          env=command_env(extra_env), **kw)
 
 
 def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subprocess.CompletedProcess:
@@ -50,8 +56,7 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
 
     assert args[0] in ("-m", "-c"), f"run_in_process runs `python -m <module> ...` or `python -c <code>`, not {args}"
     out, err = io.StringIO(), io.StringIO()
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
-    env.update(extra_env or {})
+    env = command_env(extra_env)
     # this process has pipeline imported; a process started elsewhere finds it only through PYTHONPATH
     assert Path(cwd).resolve() == ROOT or str(ROOT) in env.get("PYTHONPATH", "").split(os.pathsep), \
         f"python started in {cwd} would not find the pipeline package: run from {ROOT}"

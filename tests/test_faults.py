@@ -17,7 +17,7 @@ import pytest
 
 import pipeline.core.io as pio
 from pipeline.core.io import CorruptFileError, Folder, npz_bytes
-from conftest import PY, ROOT, SMOKE, run_in_process, run_python
+from conftest import PY, ROOT, SMOKE, command_env, run_in_process, run_python
 
 
 def run(args, timeout=300, **kw) -> subprocess.CompletedProcess:
@@ -235,7 +235,7 @@ def test_a_stage_given_a_corrupt_input_fails_in_one_line_naming_it(tmp_path):
 
 
 def _start(args) -> subprocess.Popen:
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env = command_env()
     return subprocess.Popen([PY, *args], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env=env)
 
@@ -523,7 +523,7 @@ def _read_until(stream, text: str, timeout: float) -> list:
 def test_ctrl_c_during_training_is_one_line_exit_130_and_leaves_no_output(tmp_path):
     """It printed ~170 lines of KeyboardInterrupt tracebacks from the stage and its two workers."""
     out = tmp_path / "out"
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env = command_env()
     proc = subprocess.Popen([PY, "-m", "pipeline.stages.train", "exp=cartpole", "variant=unreg", "profile=smoke",
                              "workers=2", "progress=false", "cartpole.learners.unreg.updates=5000", f"out_dir={out}",
                              f"hydra.run.dir={tmp_path / 'run'}"], cwd=ROOT, stdout=subprocess.PIPE,

@@ -10,7 +10,6 @@ writes ``media/<name>.gif`` of two 320 x 240 panels, one frame per control step 
 from __future__ import annotations
 
 import io
-import os
 import subprocess
 
 import numpy as np
@@ -25,7 +24,7 @@ from pipeline.core.config import ConfigError
 from pipeline.core.io import json_bytes, npz_bytes
 from zpolicy.render import caption
 
-from conftest import PY
+from conftest import PY, command_env
 
 
 def test_a_caption_writes_white_text_into_the_top_left_corner_only():
@@ -118,7 +117,7 @@ def pendulum_inputs(tmp_path_factory):
 @pytest.mark.slow
 def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env = command_env()
     res = subprocess.run([PY, "-m", "pipeline.stages.media", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
                           f"out_dir={out}", "inverted_pendulum.media.seconds=0.4", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)
@@ -145,7 +144,7 @@ def test_media_clips_a_configured_experiment(pendulum_inputs, tmp_path):
 @pytest.mark.slow
 def test_render_draws_a_configured_experiments_learning_curve(pendulum_inputs, tmp_path):
     out = tmp_path / "out"
-    env = {k: v for k, v in os.environ.items() if k != "HYDRA_FULL_ERROR"}
+    env = command_env()
     res = subprocess.run([PY, "-m", "pipeline.stages.render", "exp=inverted_pendulum", f"in_dir={pendulum_inputs}",
                           f"out_dir={out}", f"hydra.run.dir={tmp_path / 'run'}"],
                          cwd=ROOT, capture_output=True, text=True, timeout=300, env=env)

@@ -14,15 +14,18 @@ import shlex
 import subprocess
 from pathlib import Path
 
-from conftest import ROOT, copy_worktree
+from smoke_run import ci_smoke
+
+from conftest import copy_worktree
 from conftest import run_shell as run
 
 
 def copy_of_the_repository(dest: Path) -> Path:
-    """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in."""
+    """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in (as the smoke
+    check's copy: ci/smoke.py's link_venv)."""
     copy_worktree(dest)
     subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
-    (dest / ".venv").symlink_to((ROOT / ".venv").resolve(), target_is_directory=True)
+    ci_smoke.link_venv(dest)
     return dest
 
 
