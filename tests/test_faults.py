@@ -20,6 +20,10 @@ from pipeline.core.io import CorruptFileError, Folder, npz_bytes
 from conftest import PY, ROOT, SMOKE, command_env, run_in_process, run_python
 
 
+# the full key (the learner. shorthand's default learner would cost one more composition of conf/ per run)
+UPDATES = "cartpole.learners.reg.updates"
+
+
 def run(args, timeout=300, **kw) -> subprocess.CompletedProcess:
     return run_python(args, timeout=timeout, **kw)
 
@@ -70,8 +74,8 @@ def test_a_diverging_run_is_recorded_and_the_other_runs_go_on(tmp_path):
     """Robot, fixed step of 100, guard off: one run's policy blows up in every trial (this used to end the
     stage with 'dlogpi contains NaN or inf' and no result for any run)."""
     out = tmp_path / "run"
-    diverging = ["-m", "pipeline.stages.train", "exp=robot", *SMOKE, "learner.step_rule=fixed",
-                 "learner.step_size=fixed", "learner.guard=off", "learner.learning_rate=100", "learner.updates=4"]
+    diverging = ["-m", "pipeline.stages.train", "exp=robot", *SMOKE, *(f"robot.learners.enac.{kv}" for kv in (
+        "step_rule=fixed", "step_size=fixed", "guard=off", "learning_rate=100", "updates=4"))]
     res = run_here([*diverging, f"hydra.run.dir={out}"])
     assert res.returncode == 0, res.stderr[-3000:]
     summary = json.loads((out / "summary.json").read_text())
@@ -243,10 +247,10 @@ def _start(args) -> subprocess.Popen:
 @pytest.mark.slow
 def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
     out = tmp_path / "run"
-    first = _start(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=40", "seed=0", f"hydra.run.dir={out}"])
+    first = _start(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=40", "seed=0", f"hydra.run.dir={out}"])
     try:
         wait_for(lambda: (out / ".hydra").exists(), 60, "the first run to start")
-        second = run(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=1", "seed=1", f"hydra.run.dir={out}"])
+        second = run(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=1", "seed=1", f"hydra.run.dir={out}"])
         assert second.returncode != 0
         assert "in use by pid" in second.stderr or "already holds a run" in second.stderr, second.stderr
     finally:
@@ -260,7 +264,7 @@ def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
 @pytest.mark.slow
 def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, f"{UPDATES}=1", f"hydra.sweep.dir={sweep}"]
     procs = [_start(args) for _ in range(2)]
     results = [(p.wait(timeout=300), p.stderr.read()) for p in procs]
     codes = sorted(code for code, _ in results)
@@ -278,7 +282,7 @@ def test_two_sweeps_started_together_cannot_share_a_directory(tmp_path):
 @pytest.mark.slow
 def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1,2", *SMOKE, "learner.updates=3", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1,2", *SMOKE, f"{UPDATES}=3", f"hydra.sweep.dir={sweep}"]
     proc = _start(args)
 
     def first_job_done():
@@ -293,7 +297,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
     kept = (sweep / "0/history.npz").read_bytes()
     again = run(args)
     assert again.returncode != 0 and "resume=true" in again.stderr
-    changed = run(["-m", "pipeline.stages.train", "-m", "seed=0,1,3", *SMOKE, "learner.updates=3",
+    changed = run(["-m", "pipeline.stages.train", "-m", "seed=0,1,3", *SMOKE, f"{UPDATES}=3",
                    f"hydra.sweep.dir={sweep}", "resume=true"])
     assert changed.returncode != 0 and "was started with the overrides" in changed.stderr, changed.stderr
     resumed = run([*args, "resume=true"])
@@ -312,7 +316,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
 @pytest.mark.slow
 def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
     sweep = tmp_path / "sweep"
-    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, "learner.updates=1", f"hydra.sweep.dir={sweep}"]
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, f"{UPDATES}=1", f"hydra.sweep.dir={sweep}"]
     assert run(args).returncode == 0
     (sweep / "1/job.json").unlink()  # job 1's outputs now have no record of who wrote them
     (sweep / "1/summary.json").unlink()
@@ -343,7 +347,7 @@ time.sleep(600)
 def test_a_stage_and_its_training_workers_end_when_their_parent_is_killed(tmp_path, via_shell):
     out = tmp_path / "run"
     cmd = [PY, "-m", "pipeline.stages.train", "profile=smoke", "progress=false", "workers=2", "train.runs=4",
-           "learner.updates=300", f"hydra.run.dir={out}"]
+           f"{UPDATES}=300", f"hydra.run.dir={out}"]
     if via_shell:
         cmd = ["bash", "--noprofile", "--norc", "-c", " ".join(cmd)]
     parent = subprocess.Popen([PY, "-c", PARENT.format(root=str(ROOT)), *cmd], stdout=subprocess.PIPE, text=True)
@@ -381,7 +385,7 @@ def _cmdline(pid: int) -> str:
 @pytest.mark.slow
 def test_killing_the_joblib_launchers_leader_ends_its_workers(tmp_path):
     sweep = tmp_path / "sweep"
-    leader = _start(["-m", "pipeline.stages.train", "-m", "seed=0,1,2,3", *SMOKE, "learner.updates=300",
+    leader = _start(["-m", "pipeline.stages.train", "-m", "seed=0,1,2,3", *SMOKE, f"{UPDATES}=300",
                      "hydra/launcher=local", f"hydra.sweep.dir={sweep}"])
     try:
         wait_for(lambda: len([p for p in pids_with_parent(leader.pid) if "popen_loky" in _cmdline(p)]) == 2
@@ -444,7 +448,7 @@ def test_an_unwritable_out_dir_fails_before_any_work_in_one_line(tmp_path, where
     """It trained to the end and then died with a 20-line PermissionError traceback. Root may write into a
     chmod 0o555 folder, and os.access says yes to root for /proc, so both cases are ones that really fail."""
     out = _file_in_the_way(tmp_path) if where == "under a regular file" else Path(f"/proc/zpolicy-test-{os.getpid()}")
-    res = run_here(["-m", "pipeline.stages.train", *SMOKE, "learner.updates=100", f"out_dir={out}",
+    res = run_here(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=100", f"out_dir={out}",
                f"hydra.run.dir={tmp_path / 'run'}"])
     assert res.returncode == 1, res.stderr[-2000:]
     lines = [line for line in res.stderr.splitlines() if line.strip()]

@@ -20,10 +20,11 @@ def run(args) -> subprocess.CompletedProcess:
 
 @pytest.fixture(scope="module")
 def trained(tmp_path_factory):
-    """A smoke-size hand run of the cart-pole learner and one of the robot's, in DVC mode (out_dir=)."""
+    """A smoke-size hand run of the cart-pole learner and one of the robot's, in DVC mode (out_dir=); the robot's
+    one run of one update (its policy file is all the tests read; the robot's contacts make each update dear)."""
     root = tmp_path_factory.mktemp("policies")
-    for exp in ("cartpole", "robot"):
-        done = run(["pipeline.stages.train", f"exp={exp}", *SMOKE, f"out_dir={root / exp}",
+    for exp, size in (("cartpole", []), ("robot", ["robot.train.runs=1", "robot.learners.enac.updates=1"])):
+        done = run(["pipeline.stages.train", f"exp={exp}", *SMOKE, *size, f"out_dir={root / exp}",
                     f"hydra.run.dir={root / ('hydra-' + exp)}"])
         assert done.returncode == 0, done.stderr[-2000:]
     return root

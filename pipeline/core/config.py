@@ -11,6 +11,7 @@ No default is ever filled in: ``conf/`` (composed into ``params.yaml``) holds ev
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import typing
 from dataclasses import dataclass
@@ -55,8 +56,7 @@ def typed(cls, node, path: str):
         raise ConfigError(f"{path} must be a mapping of {cls.__name__} fields, got {node!r}")
     if not path:  # the root: keys are named bare
         return _typed_root(cls, node)
-    hints = typing.get_type_hints(cls)
-    names = [f.name for f in dataclasses.fields(cls)]
+    hints, names, nested, empty_ok, schema = _schema(cls)
     unknown = sorted(set(node) - set(names))
     if unknown:
         raise ConfigError(f"{path}.{unknown[0]} is not a config key; {path} has: {', '.join(names)}")
@@ -64,15 +64,10 @@ def typed(cls, node, path: str):
     if missing:
         raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see "
                           "docs/configuration.md)")
-    nested = [n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])
-              or _optional_dataclass(hints[n]) is not None]
     flat = [n for n in names if n not in nested]
-    # a mapping of dataclasses may be empty where the schema's own default is (default_factory=dict)
-    empty_ok = {f.name for f in dataclasses.fields(cls) if f.default_factory is dict}
     values = {n: _typed_nested(hints[n], node[n], f"{path}.{n}", n in empty_ok) for n in nested}
-    schema_cls = dataclasses.make_dataclass(f"{cls.__name__}Schema", [(n, _omega_type(hints[n])) for n in flat])
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(schema_cls), {n: node[n] for n in flat})
+        merged = OmegaConf.merge(schema, {n: node[n] for n in flat})  # merge copies the cached schema
         values.update(cast("dict[str, Any]", OmegaConf.to_container(merged)))  # a structured DictConfig's
     except OmegaConfBaseException as err:
         key = getattr(err, "full_key", None) or ""
@@ -83,6 +78,22 @@ def typed(cls, node, path: str):
         text = _message(err)
         join = "." if text.split(" ", 1)[0].split(".")[0].split("[")[0] in names else ": "
         raise ConfigError(f"{path}{join}{text}") from None
+
+
+@functools.cache
+def _schema(cls):
+    """What :func:`typed` checks a mapping against, made once per dataclass (a stage types about a hundred
+    sections, each of its own dataclass): the type hints, the field names, the nested fields (dataclasses or
+    mappings of them), those that may be empty, and ``OmegaConf.structured`` of the flat fields' schema."""
+    hints = typing.get_type_hints(cls)
+    names = [f.name for f in dataclasses.fields(cls)]
+    nested = tuple(n for n in names if dataclasses.is_dataclass(hints[n]) or _dict_of_dataclass(hints[n])
+                   or _optional_dataclass(hints[n]) is not None)  # in field order: the first bad key is named
+    # a mapping of dataclasses may be empty where the schema's own default is (default_factory=dict)
+    empty_ok = frozenset(f.name for f in dataclasses.fields(cls) if f.default_factory is dict)
+    flat = [n for n in names if n not in nested]
+    schema_cls = dataclasses.make_dataclass(f"{cls.__name__}Schema", [(n, _omega_type(hints[n])) for n in flat])
+    return hints, names, nested, empty_ok, OmegaConf.structured(schema_cls)
 
 
 def _typed_root(cls, node: dict):

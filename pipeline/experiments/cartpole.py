@@ -11,7 +11,6 @@ from dataclasses import dataclass
 from typing import Any, Dict, List
 
 import numpy as np
-import pandas as pd
 
 from pipeline.reporting import metrics
 from pipeline.core.config import Axis, ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
@@ -310,6 +309,7 @@ class CartPoleExperiment(Experiment):
 
     def render(self, inputs, out) -> dict:
         from pipeline.reporting import figures, stats  # imported by the stages that draw only (dvc.yaml deps)
+        import pandas as pd  # here, not at the top: pandas costs half a second to import, and only render needs it
 
         names = list(self.cfg.learners)
         hist = {v: inputs.npz(f"train/{v}/history.npz") for v in names}

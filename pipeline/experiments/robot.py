@@ -12,7 +12,6 @@ from dataclasses import asdict, dataclass
 from typing import Any, Dict
 
 import numpy as np
-import pandas as pd
 
 from pipeline.reporting import metrics
 from pipeline.core.config import ImitateConfig, PolicyConfig, TrainConfig, check_inputs, finite, need
@@ -168,6 +167,7 @@ class RobotExperiment(Experiment):
         ``metrics/robot.json`` from the first learner (the paper's eNAC) and, as ``no_line_search``, the
         learner of that name (the KL step alone, the paper's stated trial budget) when configured."""
         from pipeline.reporting import figures  # imported by the stages that draw only (dvc.yaml deps)
+        import pandas as pd  # here, not at the top: pandas costs half a second to import, and only render needs it
 
         variant, learner = self.learner()
         ev = inputs.json(f"evaluate/{variant}/evaluate.json")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from importlib import resources
+import importlib.util
 from pathlib import Path
 from typing import Dict, List, NamedTuple, Optional
 
@@ -221,8 +221,9 @@ class StartDistribution:
 def model_path(spec: str) -> Path:
     """The MJCF file ``spec`` names: a path, or ``"<package>:<file inside it>"``.
 
-    ``"gymnasium:envs/mujoco/assets/inverted_pendulum.xml"`` is read with
-    :mod:`importlib.resources` from the installed package.
+    ``"gymnasium:envs/mujoco/assets/inverted_pendulum.xml"`` is the file inside the installed package,
+    found by :func:`importlib.util.find_spec` without importing the package (gymnasium's import alone
+    takes 70 ms, and every stage that types a configured experiment asks).
 
     Raises
     ------
@@ -234,10 +235,16 @@ def model_path(spec: str) -> Path:
     package, sep, inside = spec.partition(":")
     if sep and "/" not in package and "\\" not in package and len(package) > 1:
         try:
-            root = resources.files(package)
-        except ModuleNotFoundError:
-            raise ValueError(f"model {spec!r}: package {package!r} is not installed") from None
-        path = Path(str(root.joinpath(inside)))
+            found = importlib.util.find_spec(package)
+        except (ImportError, ValueError):  # a dotted name whose parent is missing, a malformed name
+            found = None
+        folders = [Path(p) for p in (found.submodule_search_locations or [])] if found is not None else []
+        if not folders and found is not None and found.has_location and found.origin:  # a module: its folder
+            folders = [Path(found.origin).parent]
+        if not folders:
+            raise ValueError(f"model {spec!r}: package {package!r} is not installed")
+        # a namespace package spans several folders: the first that holds the file
+        path = next((f / inside for f in folders if (f / inside).is_file()), folders[0] / inside)
     else:
         path = Path(spec)
     if not path.is_file():
