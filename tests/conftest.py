@@ -12,6 +12,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+# pytest keeps the test modules it rewrote for its assertion messages (tests/__pycache__/*-pytest-*.pyc) only when
+# Python may write bytecode: under PYTHONDONTWRITEBYTECODE=1 (set on some machines, this one included) every
+# collection would rewrite all the test files again, 4-5 s of each worker's start (make test-fast took 14 s).
+# This allows writing in this process only (the commands the tests start inherit the environment unchanged);
+# what is written is Python's own cache, ignored by git and DVC (.gitignore, .dvcignore).
+sys.dont_write_bytecode = False
+
 ROOT = Path(__file__).resolve().parents[1]   # the repository
 PY = sys.executable                          # the project's interpreter (.venv/bin/python)
 BIN = Path(PY).parent                        # its scripts: dvc, mkdocs, ruff, mypy

@@ -279,7 +279,8 @@ def _interpolate(node, context):
 
 def dvc_stages() -> dict:
     """Every stage of dvc.yaml with its foreach expanded: ``{"train@cartpole-reg": {...}, ...}``."""
-    dvc = yaml.safe_load((ROOT / "dvc.yaml").read_text())
+    # libyaml's parser (PyYAML's C loader): the pure-Python one takes a second for dvc.yaml, at every collection
+    dvc = yaml.load((ROOT / "dvc.yaml").read_text(), Loader=yaml.CSafeLoader)
     variables = {}
     for entry in dvc.get("vars", []):
         assert isinstance(entry, dict), f"vars entry {entry!r}: only inline variables are expanded here"
@@ -292,7 +293,8 @@ def dvc_stages() -> dict:
         items = stage["foreach"]
         if isinstance(items, str):  # foreach: ${key}, a variable of dvc.yaml or a mapping of params.yaml
             var = items.strip("${}")
-            items = variables[var] if var in variables else yaml.safe_load((ROOT / "params.yaml").read_text())[var]
+            items = variables[var] if var in variables else \
+                yaml.load((ROOT / "params.yaml").read_text(), Loader=yaml.CSafeLoader)[var]
         pairs = items.items() if isinstance(items, dict) else ((None, item) for item in items)
         for key, item in pairs:
             context = dict(variables, item=item, **({} if key is None else {"key": key}))
