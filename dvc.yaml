@@ -73,6 +73,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -128,6 +129,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -185,6 +187,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -239,6 +242,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -293,6 +297,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -352,6 +357,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${item.experiment}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -410,6 +416,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -473,6 +480,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -539,6 +547,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -603,6 +612,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -671,6 +681,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/${key}.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
@@ -746,6 +757,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/experiments/base.py
       - pipeline/experiments/cartpole.py
@@ -821,6 +833,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -875,6 +888,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -930,6 +944,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -992,6 +1007,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1049,6 +1065,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1107,6 +1124,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1167,6 +1185,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1225,6 +1244,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1284,6 +1304,7 @@ stages:
         - pipeline/core/io.py
         - pipeline/core/jobs.py
         - pipeline/core/numerics.py
+        - pipeline/core/yaml_loader.py
         - pipeline/experiments/__init__.py
         - pipeline/experiments/base.py
         - pipeline/experiments/configured.py
@@ -1337,6 +1358,7 @@ stages:
       - pipeline/core/io.py
       - pipeline/core/jobs.py
       - pipeline/core/numerics.py
+      - pipeline/core/yaml_loader.py
       - pipeline/experiments/__init__.py
       - pipeline/stages/__init__.py
       - pipeline/stages/gym_metrics.py
