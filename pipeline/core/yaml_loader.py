@@ -51,7 +51,7 @@ def _cached_loader(own: type) -> type:
 
     parsed: dict = {}  # text -> the object OmegaConf's loader makes of it
 
-    class _CachedLoader(CParser, own):  # type: ignore[misc, valid-type]  (CParser first: libyaml parses)
+    class _CachedLoader(CParser, own):  # type: ignore[misc, valid-type]  # CParser first: libyaml parses
         def __init__(self, stream: Any) -> None:
             self._text = stream if isinstance(stream, (str, bytes)) else stream.read()
             CParser.__init__(self, self._text)
