@@ -53,8 +53,12 @@ def run_ok(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subp
 
 
 def dvc_status(repo: Path) -> set:
-    """The stages ``dvc status`` finds stale."""
-    return set(json.loads(run_ok([str(BIN / "dvc"), "status", "--json"], repo).stdout or "{}"))
+    """The stages ``dvc status`` finds stale: DVC's ``Repo.status``, which ``dvc status --json`` prints, called in
+    this process (the command's start, about 1.7 s of its 4 s, twelve times in tests/smoke/)."""
+    from dvc.repo import Repo
+
+    with Repo(str(repo)) as dvc_repo:
+        return set(dvc_repo.status())
 
 
 def _reproduce(root: Path) -> None:
