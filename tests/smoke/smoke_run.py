@@ -55,9 +55,12 @@ def run_ok(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subp
 def dvc_status(repo: Path) -> set:
     """The stages ``dvc status`` finds stale: DVC's ``Repo.status``, which ``dvc status --json`` prints, called in
     this process (the command's start, about 1.7 s of its 4 s, twelve times in tests/smoke/)."""
+    import contextlib
+
     from dvc.repo import Repo
 
-    with Repo(str(repo)) as dvc_repo:
+    # in the repository, as the command runs: DVC names a stage relative to the working directory
+    with contextlib.chdir(repo), Repo(str(repo)) as dvc_repo:
         return set(dvc_repo.status())
 
 
