@@ -54,7 +54,8 @@ def run_ok(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subp
 
 def dvc_status(repo: Path) -> set:
     """The stages ``dvc status`` finds stale: DVC's ``Repo.status``, which ``dvc status --json`` prints, called in
-    this process (the command's start, about 1.7 s of its 4 s, twelve times in tests/smoke/)."""
+    this process instead of starting the command twelve times in tests/smoke/ (three calls in one process took
+    0.74 of the CPU time of three commands, interleaved: the command's start is about 40% of a call)."""
     import contextlib
 
     from dvc.repo import Repo
