@@ -7,7 +7,7 @@ malformed texts (the same exception type and message).
 
 from __future__ import annotations
 
-import copy
+import subprocess
 from pathlib import Path
 
 import hydra
@@ -31,9 +31,10 @@ def _own(text):
 
 
 def _yaml_files() -> list[Path]:
-    ignored = (".venv", ".git", ".dvc", "site", "multirun", "outputs", "node_modules")
-    ours = [p for p in ROOT.rglob("*.y*ml")
-            if p.suffix in (".yaml", ".yml") and not set(p.relative_to(ROOT).parts) & set(ignored)]
+    """The repository's YAML files (tracked, or untracked and not ignored) and those of Hydra's package."""
+    listed = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard", "--", "*.yaml",
+                             "*.yml"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split("\0")
+    ours = [ROOT / rel for rel in filter(None, listed) if (ROOT / rel).is_file()]
     return sorted(ours) + sorted(Path(hydra.__file__).parent.rglob("*.yaml"))
 
 
@@ -46,6 +47,7 @@ def test_the_installed_loader_parses_with_libyaml():
     assert _utils.get_yaml_loader() is loader
 
 
+@pytest.mark.slow
 def test_every_yaml_file_of_the_repository_and_of_hydra_loads_to_the_same_objects():
     files = _yaml_files()
     assert len([p for p in files if (ROOT / "conf") in p.parents]) >= 20 and (ROOT / "params.yaml") in files
@@ -95,7 +97,8 @@ def test_each_load_hands_out_a_fresh_copy():
     assert _ours(text) == {"a": {"b": [1, 2]}}
 
 
-def test_omegaconf_load_of_a_file_and_of_a_stream_give_what_omegaconfs_own_loader_gives(tmp_path, monkeypatch):
+@pytest.mark.slow
+def test_omegaconf_load_of_a_file_and_of_a_stream_give_what_omegaconfs_own_loader_gives(monkeypatch):
     path = ROOT / "params.yaml"
     ours = [OmegaConf.to_yaml(OmegaConf.load(path))]
     with open(path, encoding="utf-8") as fh:
@@ -113,5 +116,5 @@ def test_a_composition_of_conf_is_the_same_with_omegaconfs_own_loader(monkeypatc
 
     overrides = [["exp=cartpole"], ["exp=robot", "profile=smoke"], ["exp=inverted_pendulum", "variant=enac"]]
     ours = [OmegaConf.to_yaml(compose_config(o)) for o in overrides]
-    monkeypatch.setattr(_utils, "get_yaml_loader", lambda: copy.copy(OWN))
+    monkeypatch.setattr(_utils, "get_yaml_loader", lambda: OWN)
     assert ours == [OmegaConf.to_yaml(compose_config(o)) for o in overrides]
