@@ -1,8 +1,9 @@
-"""pipeline.core.yaml_loader reads what OmegaConf's own loader reads, and fails where and as it fails.
+"""pipeline.core.yaml_loader reads what OmegaConf's own loading reads, and fails where and as it fails.
 
-Each comparison is of the Python objects the two loaders make (their ``repr``, so that 1, 1.0 and True differ),
-on every YAML file of the repository and of Hydra's package, on texts that pick out YAML 1.1's corners, and on
-malformed texts (the same exception type and message).
+Each comparison is of the Python objects the two loaders make (their ``repr``, so that 1, 1.0 and True differ)
+and of the configs ``OmegaConf.load`` makes, on every YAML file of the repository and of Hydra's package, on texts
+that pick out YAML 1.1's corners, and on malformed texts and files (the same exception type and message, the
+file named alike).
 """
 
 from __future__ import annotations
@@ -20,6 +21,12 @@ from conftest import ROOT
 from pipeline.core import yaml_loader
 
 OWN = yaml_loader.omegaconf_loader()
+
+
+def _own_loading(monkeypatch) -> None:
+    """OmegaConf's own loader class and its own ``OmegaConf.load`` (no cache) for the rest of the test."""
+    monkeypatch.setattr(_utils, "get_yaml_loader", lambda: OWN)
+    monkeypatch.setattr(OmegaConf, "load", staticmethod(yaml_loader.omegaconf_load()))
 
 
 def _ours(text):
@@ -43,8 +50,10 @@ def test_the_installed_loader_parses_with_libyaml():
     assert yaml.__with_libyaml__, "PyYAML without libyaml: the loader is OmegaConf's own, untested here"
     assert loader.__mro__[1:3] == (yaml.cyaml.CParser, loader.__mro__[2]), loader.__mro__  # libyaml parses
     assert (loader.__mro__[2].__module__, loader.__mro__[2].__name__) == ("omegaconf._utils", "OmegaConfLoader")
+    load = OmegaConf.load
+    assert load is not yaml_loader.omegaconf_load()
     yaml_loader.install()  # a second install changes nothing
-    assert _utils.get_yaml_loader() is loader
+    assert _utils.get_yaml_loader() is loader and OmegaConf.load is load
 
 
 @pytest.mark.slow
@@ -72,7 +81,7 @@ def test_yaml_corners_load_to_the_same_objects(text):
     assert repr(_ours(text)) == repr(_own(text))
 
 
-@pytest.mark.parametrize("text", [
+MALFORMED = [
     "a: 1\na: 2\n",                    # OmegaConf's duplicate-key check
     "a:\n  b: 1\n  b: 2\n",
     "a: [1, 2\n",                      # unclosed flow sequence
@@ -81,7 +90,10 @@ def test_yaml_corners_load_to_the_same_objects(text):
     "bell: \x07\n",                    # a non-printable character (libyaml would let it through)
     "a: *undefined\n",
     "--- 1\n--- 2\n",                  # two documents
-])
+]
+
+
+@pytest.mark.parametrize("text", MALFORMED)
 def test_a_malformed_text_fails_with_omegaconfs_own_error(text):
     with pytest.raises(yaml.YAMLError) as own:
         _own(text)
@@ -97,6 +109,64 @@ def test_each_load_hands_out_a_fresh_copy():
     assert _ours(text) == {"a": {"b": [1, 2]}}
 
 
+def test_each_omegaconf_load_hands_out_a_fresh_config(tmp_path):
+    path = tmp_path / "c.yaml"
+    path.write_text("a: {b: [1, 2]}\nc: ${a.b}\n")
+    first = OmegaConf.load(path)
+    first.a.b.append(3)
+    first.d = 4
+    OmegaConf.set_readonly(first, True)
+    second = OmegaConf.load(path)
+    assert second is not first and OmegaConf.to_container(second) == {"a": {"b": [1, 2]}, "c": "${a.b}"}
+    assert not OmegaConf.is_readonly(second) and second.c == [1, 2]
+    second.a.b.append(5)  # writable, and no change reaches a third
+    assert OmegaConf.to_container(OmegaConf.load(path))["a"] == {"b": [1, 2]}
+
+
+def _made_of(path: Path) -> tuple:
+    """What ``OmegaConf.load(path)`` gives: the config (type, metadata, contents) or the error (type, message)."""
+    try:
+        config = OmegaConf.load(path)
+    except Exception as err:  # noqa: BLE001  (a file OmegaConf refuses, a workflow's ${{ }} say: refused alike)
+        return type(err), str(err)
+    return type(config), config._metadata, repr(OmegaConf.to_container(config))  # noqa: SLF001
+
+
+@pytest.mark.slow
+def test_every_yaml_file_of_the_repository_and_of_hydra_makes_the_same_config(monkeypatch):
+    files = _yaml_files()
+    ours = [_made_of(path) for path in files]
+    assert sum(len(made) == 3 for made in ours) >= 100, "fewer configs made than the repository holds"
+    _own_loading(monkeypatch)
+    for path, made in zip(files, ours):
+        assert made == _made_of(path), path
+
+
+@pytest.mark.parametrize("text", MALFORMED)
+def test_a_malformed_file_fails_with_omegaconfs_own_error_naming_the_file(text, tmp_path, monkeypatch):
+    path = tmp_path / "malformed.yaml"
+    path.write_text(text, encoding="utf-8")
+
+    def errors() -> list:
+        found = []
+        for how in ("path", "stream"):
+            with pytest.raises(yaml.YAMLError) as err:
+                if how == "path":
+                    OmegaConf.load(path)
+                else:
+                    with open(path, encoding="utf-8") as fh:
+                        fh.read(512)  # as Hydra reads a file's header before loading it
+                        fh.seek(0)
+                        OmegaConf.load(fh)
+            found.append((type(err.value), str(err.value)))
+        return found
+
+    ours = errors()
+    assert all(str(path) in message for _, message in ours), ours
+    _own_loading(monkeypatch)
+    assert ours == errors()
+
+
 @pytest.mark.slow
 def test_omegaconf_load_of_a_file_and_of_a_stream_give_what_omegaconfs_own_loader_gives(monkeypatch):
     path = ROOT / "params.yaml"
@@ -105,7 +175,7 @@ def test_omegaconf_load_of_a_file_and_of_a_stream_give_what_omegaconfs_own_loade
         fh.read(512)  # as Hydra reads a file's header before loading it
         fh.seek(0)
         ours.append(OmegaConf.to_yaml(OmegaConf.load(fh)))
-    monkeypatch.setattr(_utils, "get_yaml_loader", lambda: OWN)
+    _own_loading(monkeypatch)
     own = OmegaConf.to_yaml(OmegaConf.load(path))
     assert ours == [own, own]
 
@@ -116,5 +186,5 @@ def test_a_composition_of_conf_is_the_same_with_omegaconfs_own_loader(monkeypatc
 
     overrides = [["exp=cartpole"], ["exp=robot", "profile=smoke"], ["exp=inverted_pendulum", "variant=enac"]]
     ours = [OmegaConf.to_yaml(compose_config(o)) for o in overrides]
-    monkeypatch.setattr(_utils, "get_yaml_loader", lambda: OWN)
+    _own_loading(monkeypatch)
     assert ours == [OmegaConf.to_yaml(compose_config(o)) for o in overrides]

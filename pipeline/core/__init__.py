@@ -5,7 +5,7 @@
 :mod:`~pipeline.core.config` (the schemas and the typed check of a section), :mod:`~pipeline.core.io`
 (a stage's files), :mod:`~pipeline.core.jobs` (sweep jobs' records), :mod:`~pipeline.core.callbacks`
 (Hydra's callbacks), :mod:`~pipeline.core.numerics` (the pinned numerical environment) and
-:mod:`~pipeline.core.yaml_loader` (OmegaConf's YAML loader on libyaml, each text parsed once per process).
+:mod:`~pipeline.core.yaml_loader` (OmegaConf's YAML loading on libyaml, each text loaded once per process).
 
 Nothing is imported here: ``pipeline/__init__.py`` pins the numerics through this package before numpy
 loads, and every stage's ``dvc.yaml`` deps name this file.

@@ -335,6 +335,6 @@ def _as_typed(text: str, typed_as: dict) -> str:
 
 # registered on import, so that any composition of conf/ after importing the pipeline resolves them
 # (Hydra's own compose API in the tests, a multirun's jobs); and so is the YAML loader every composition reads its
-# files with (OmegaConf's, on libyaml, each text parsed once per process: pipeline.core.yaml_loader)
+# files with (OmegaConf's, on libyaml, each text loaded once per process: pipeline.core.yaml_loader)
 _register_resolvers()
 yaml_loader.install()

@@ -1,44 +1,87 @@
-"""OmegaConf's YAML loader on libyaml's parser, each text parsed once per process: the same configs, sooner.
+"""OmegaConf's YAML loading on libyaml's parser, each text loaded once per process: the same configs, sooner.
 
 Every composition reads its YAML files (``conf/``, or ``params.yaml`` under DVC, and Hydra's own) through
-``OmegaConf.load``, which parses them with PyYAML's pure-Python loader: about 40% of a composition, and a stage
-composes three times (its check before Hydra starts, Hydra's probe of its mode, Hydra's run;
-:mod:`pipeline.core.app`). :func:`install` makes OmegaConf parse with :class:`_CachedLoader` instead: OmegaConf's
-own loader class (its float resolver, its duplicate-key check, no timestamps, its constructors) with libyaml's
-parser in place of PyYAML's reader, scanner, parser and composer, and each distinct text parsed once per process
-and handed out as a fresh copy. A text libyaml refuses (malformed YAML, a duplicate key) or that PyYAML's reader
-would refuse (a non-printable character, which libyaml lets through) is loaded by OmegaConf's own loader, so its
-error is OmegaConf's word for word. Without libyaml (a PyYAML built without it) :func:`install` changes nothing.
+``OmegaConf.load``, about 22 files a composition, and a stage composes at least twice (its check before Hydra
+starts and Hydra's run; :mod:`pipeline.core.app`). OmegaConf parses them with PyYAML's pure-Python loader and then
+builds a ``DictConfig`` of the result. :func:`install` changes two things:
 
-``tests/test_yaml_loader.py`` holds the two loaders to the same objects on every YAML file of the repository and
-Hydra's, and to the same errors on malformed ones.
+- OmegaConf's loader class parses with libyaml (:class:`_CachedLoader`: OmegaConf's own loader class, its float
+  resolver, its duplicate-key check, no timestamps, its constructors, with libyaml's parser in place of PyYAML's
+  reader, scanner, parser and composer), each distinct text parsed once per process;
+- ``OmegaConf.load`` builds the ``DictConfig`` (or ``ListConfig``) of each distinct text once per process and hands
+  out a deep copy of it (a copy is about half the cost of building it), never the one it keeps.
+
+A text libyaml refuses (malformed YAML, a duplicate key) or that PyYAML's reader would refuse (a non-printable
+character, which libyaml lets through) is loaded by OmegaConf's own loader from a stream of the same name, so its
+error is OmegaConf's word for word, the file named as OmegaConf names it. Nothing that fails is kept. Without
+libyaml (a PyYAML built without it) :func:`install` changes nothing.
+
+``tests/test_yaml_loader.py`` holds the two to the same objects on every YAML file of the repository and Hydra's,
+to the same configs and compositions, and to the same errors on malformed texts and files.
 """
 
 from __future__ import annotations
 
 import copy
+import io
+import os
+import pathlib
 from typing import Any
 
-_ORIGINAL: list = []  # omegaconf._utils.get_yaml_loader before install()
+_ORIGINAL: dict = {}  # OmegaConf's own "get_yaml_loader" and "load", before install()
 
 
 def install() -> None:
-    """Make ``OmegaConf.load`` and ``OmegaConf.create(<YAML text>)`` parse with :class:`_CachedLoader` (once)."""
+    """Make ``OmegaConf.load`` and ``OmegaConf.create(<YAML text>)`` load with libyaml, once a text (once)."""
     import yaml
-    from omegaconf import _utils
+    from omegaconf import OmegaConf, _utils
 
     if _ORIGINAL or not getattr(yaml, "__with_libyaml__", False):
         return
-    _ORIGINAL.append(_utils.get_yaml_loader)
+    _ORIGINAL.update(get_yaml_loader=_utils.get_yaml_loader, load=OmegaConf.load)
     loader = _cached_loader(_utils.get_yaml_loader())
     _utils.get_yaml_loader = lambda: loader  # OmegaConf.load and .create look it up on every call
+    OmegaConf.load = staticmethod(_cached_load(OmegaConf.load))  # type: ignore[method-assign]  # Hydra calls it so
 
 
 def omegaconf_loader() -> Any:
     """OmegaConf's own loader class (PyYAML's pure-Python parser), installed or not."""
     from omegaconf import _utils
 
-    return (_ORIGINAL[0] if _ORIGINAL else _utils.get_yaml_loader)()
+    return _ORIGINAL.get("get_yaml_loader", _utils.get_yaml_loader)()
+
+
+def omegaconf_load() -> Any:
+    """OmegaConf's own ``OmegaConf.load`` (loading with what ``get_yaml_loader`` returns), installed or not."""
+    from omegaconf import OmegaConf
+
+    return _ORIGINAL.get("load", OmegaConf.load)
+
+
+def _stream(text: Any, name: str) -> io.IOBase:
+    """``text`` as a stream named ``name``: PyYAML's reader names a stream's errors by its ``name``."""
+    stream = io.BytesIO(text) if isinstance(text, bytes) else io.StringIO(text)
+    stream.name = name  # type: ignore[attr-defined]  # an attribute of this instance, as a file's name is
+    return stream
+
+
+def _cached_load(load: Any) -> Any:
+    """``OmegaConf.load`` (``load``) building the config of each distinct text once and handing out copies."""
+    made: dict = {}  # text -> the config OmegaConf.load makes of it (only copies of it leave)
+
+    def cached_load(file_: Any) -> Any:
+        if isinstance(file_, (str, pathlib.Path)):  # opened as OmegaConf.load opens it: the same errors
+            with io.open(os.path.abspath(file_), "r", encoding="utf-8") as fh:
+                return cached_load(fh)
+        if not getattr(file_, "read", None):
+            return load(file_)  # OmegaConf's TypeError
+        text = file_.read()
+        if text not in made:
+            made[text] = load(_stream(text, getattr(file_, "name", "<file>")))
+        return copy.deepcopy(made[text])
+
+    cached_load.__doc__ = load.__doc__
+    return cached_load
 
 
 def _cached_loader(own: type) -> type:
@@ -53,7 +96,9 @@ def _cached_loader(own: type) -> type:
 
     class _CachedLoader(CParser, own):  # type: ignore[misc, valid-type]  # CParser first: libyaml parses
         def __init__(self, stream: Any) -> None:
-            self._text = stream if isinstance(stream, (str, bytes)) else stream.read()
+            text = isinstance(stream, (str, bytes))
+            self._text = stream if text else stream.read()
+            self._name = None if text else getattr(stream, "name", "<file>")  # what PyYAML's reader calls it
             CParser.__init__(self, self._text)
             SafeConstructor.__init__(self)
             Resolver.__init__(self)
@@ -62,18 +107,18 @@ def _cached_loader(own: type) -> type:
             text = self._text
             if text not in parsed:
                 if isinstance(text, str) and Reader.NON_PRINTABLE.search(text):
-                    return _own_load(text)
+                    return self._own_load()
                 try:
                     parsed[text] = super().get_single_data()
                 except yaml.YAMLError:
-                    return _own_load(text)  # OmegaConf's own loader raises its own error
+                    return self._own_load()  # OmegaConf's own loader raises its own error
             return copy.deepcopy(parsed[text])
 
-    def _own_load(text: Any) -> Any:
-        loader = own(text)
-        try:
-            return loader.get_single_data()
-        finally:
-            loader.dispose()
+        def _own_load(self) -> Any:
+            loader = own(self._text if self._name is None else _stream(self._text, self._name))
+            try:
+                return loader.get_single_data()
+            finally:
+                loader.dispose()
 
     return _CachedLoader
