@@ -10,6 +10,7 @@ DVC, the app reads ``params.yaml`` (``--config-dir . --config-name params``) and
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import json
 import logging
@@ -19,7 +20,7 @@ import time
 from dataclasses import dataclass
 from functools import cached_property
 from pathlib import Path
-from typing import NoReturn
+from typing import Iterator, NoReturn
 
 from pipeline import experiments
 from pipeline.core import numerics
@@ -157,7 +158,8 @@ def stage(name: str, outputs):
             sys.argv = [sys.argv[0]] + argv + [f"hydra.job.name={name}"]
             _register_resolvers()
             try:
-                hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
+                with _no_mode_probe(argv):
+                    hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
             except KeyboardInterrupt:  # before the task started (the task reports its own)
                 _interrupted(name, None)
 
@@ -168,6 +170,52 @@ def stage(name: str, outputs):
 
 
 _TYPED_AS: dict = {}
+
+
+def mode_is_unset(argv: list, cwd: Path | None = None) -> bool:
+    """Whether Hydra's probe of the run mode can only find none: no override names ``hydra.mode`` (or ``hydra``),
+    and the primary config is ``conf/config`` (no ``hydra.mode`` in ``conf/``: tests/test_app_mode.py) or DVC's
+    ``--config-dir <dir> --config-name params`` whose file has no ``hydra`` and no ``defaults`` key."""
+    options = [a for a in argv if a.startswith("-")]
+    if options not in ([], ["-m"], ["--multirun"]):
+        dvc = len(argv) >= 4 and argv[0] == "--config-dir" and argv[2:4] == ["--config-name", "params"]
+        if not (dvc and options in (["--config-dir", "--config-name"], ["--config-dir", "--config-name", "-m"])):
+            return False
+        try:
+            import yaml
+
+            text = (Path(cwd or os.getcwd()) / argv[1] / "params.yaml").read_text(encoding="utf-8")
+            primary = yaml.load(text, Loader=yaml.CSafeLoader)  # noqa: S506  (libyaml's safe loader)
+        except (OSError, yaml.YAMLError):
+            return False  # Hydra's own error, probe included
+        if not isinstance(primary, dict) or "hydra" in primary or "defaults" in primary:
+            return False
+    keys = [a.split("=", 1)[0].lstrip("+~") for a in argv if not a.startswith("-")]
+    return not any(k == "hydra" or k.startswith("hydra.mode") for k in keys)
+
+
+@contextlib.contextmanager
+def _no_mode_probe(argv: list) -> Iterator[None]:
+    """Hydra's probe of the run mode (``Hydra.get_mode`` composes the whole config in MULTIRUN mode to read
+    ``hydra.mode``, one of a stage's three compositions) answered "none" without composing, where
+    :func:`mode_is_unset` shows it could find nothing else; Hydra then runs a single run, or a multirun with
+    ``-m``, as after its own probe. Anywhere else the probe is Hydra's own."""
+    from hydra._internal.hydra import Hydra
+
+    if not mode_is_unset(argv):
+        yield
+        return
+    probe = Hydra.get_mode
+    Hydra.get_mode = _mode_unset  # type: ignore[method-assign]
+    try:
+        yield
+    finally:
+        Hydra.get_mode = probe  # type: ignore[method-assign]
+
+
+def _mode_unset(self: object, config_name: str | None, overrides: list) -> None:
+    """What ``Hydra.get_mode`` returns for a config that sets no ``hydra.mode``."""
+    return None
 
 
 def _report_numerics(stage_name: str) -> None:
