@@ -72,7 +72,8 @@ def test_the_probe_replaced_is_hydras_and_is_put_back():
     ("conf", "config", ["+sweep=robust", "hydra/launcher=slurm"]),
     ("conf", "config", ["hydra/launcher=submitit_local"]),
     ("conf", "config", ["exp=robot", "hydra/launcher=joblib", "+arm=robust-certify"]),
-    (".", "params", []),
+    (".", "params", ["hydra.run.dir=.", "hydra.output_subdir=null", "hydra/job_logging=stdout",
+                     "hydra/hydra_logging=disabled", "exp=robot", "variant=enac"]),  # as dvc.yaml runs a stage
 ])
 def test_hydras_own_probe_finds_no_mode_where_it_is_skipped(config_dir, config_name, overrides):
     argv = (["--config-dir", config_dir, "--config-name", config_name] if config_name == "params" else []) + overrides
