@@ -181,14 +181,13 @@ def mode_is_unset(argv: list, cwd: Path | None = None) -> bool:
         dvc = len(argv) >= 4 and argv[0] == "--config-dir" and argv[2:4] == ["--config-name", "params"]
         if not (dvc and options in (["--config-dir", "--config-name"], ["--config-dir", "--config-name", "-m"])):
             return False
-        try:
-            import yaml
+        from omegaconf import DictConfig, OmegaConf
 
-            text = (Path(cwd or os.getcwd()) / argv[1] / "params.yaml").read_text(encoding="utf-8")
-            primary = yaml.load(text, Loader=yaml.CSafeLoader)  # noqa: S506  (libyaml's safe loader)
-        except (OSError, yaml.YAMLError):
-            return False  # Hydra's own error, probe included
-        if not isinstance(primary, dict) or "hydra" in primary or "defaults" in primary:
+        try:  # loaded as Hydra loads it next (pipeline.core.yaml_loader keeps it: Hydra's load is a copy)
+            primary = OmegaConf.load(Path(cwd or os.getcwd()) / argv[1] / "params.yaml")
+        except Exception:  # noqa: BLE001  (unreadable or malformed: Hydra reports it in its own words, probe kept)
+            return False
+        if not isinstance(primary, DictConfig) or "hydra" in primary or "defaults" in primary:
             return False
     keys = [a.split("=", 1)[0].lstrip("+~") for a in argv if not a.startswith("-")]
     return not any(k == "hydra" or k.startswith("hydra.mode") for k in keys)

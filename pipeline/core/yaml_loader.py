@@ -96,9 +96,9 @@ def _cached_loader(own: type) -> type:
 
     class _CachedLoader(CParser, own):  # type: ignore[misc, valid-type]  # CParser first: libyaml parses
         def __init__(self, stream: Any) -> None:
-            text = isinstance(stream, (str, bytes))
-            self._text = stream if text else stream.read()
-            self._name = None if text else getattr(stream, "name", "<file>")  # what PyYAML's reader calls it
+            given_text = isinstance(stream, (str, bytes))
+            self._text = stream if given_text else stream.read()
+            self._name = None if given_text else getattr(stream, "name", "<file>")  # what PyYAML's reader calls it
             CParser.__init__(self, self._text)
             SafeConstructor.__init__(self)
             Resolver.__init__(self)
