@@ -5,9 +5,9 @@ Every composition reads its YAML files (``conf/``, or ``params.yaml`` under DVC,
 starts and Hydra's run; :mod:`pipeline.core.app`). OmegaConf parses them with PyYAML's pure-Python loader and then
 builds a ``DictConfig`` of the result. :func:`install` changes two things:
 
-- OmegaConf's loader class parses with libyaml (:class:`_CachedLoader`: OmegaConf's own loader class, its float
+- OmegaConf's loader class parses with libyaml (:class:`_LibyamlLoader`: OmegaConf's own loader class, its float
   resolver, its duplicate-key check, no timestamps, its constructors, with libyaml's parser in place of PyYAML's
-  reader, scanner, parser and composer), each distinct text parsed once per process;
+  reader, scanner, parser and composer);
 - ``OmegaConf.load`` builds the ``DictConfig`` (or ``ListConfig``) of each distinct text once per process and hands
   out a deep copy of it (a copy is about half the cost of building it), never the one it keeps.
 
@@ -39,7 +39,7 @@ def install() -> None:
     if _ORIGINAL or not getattr(yaml, "__with_libyaml__", False):
         return
     _ORIGINAL.update(get_yaml_loader=_utils.get_yaml_loader, load=OmegaConf.load)
-    loader = _cached_loader(_utils.get_yaml_loader())
+    loader = _libyaml_loader(_utils.get_yaml_loader())
     _utils.get_yaml_loader = lambda: loader  # OmegaConf.load and .create look it up on every call
     OmegaConf.load = staticmethod(_cached_load(OmegaConf.load))  # type: ignore[method-assign]  # Hydra calls it so
 
@@ -84,17 +84,16 @@ def _cached_load(load: Any) -> Any:
     return cached_load
 
 
-def _cached_loader(own: type) -> type:
-    """A subclass of OmegaConf's loader class ``own`` that parses with libyaml and remembers what it parsed."""
+def _libyaml_loader(own: type) -> type:
+    """A subclass of OmegaConf's loader class ``own`` that parses with libyaml (each text parsed once per process
+    already: :func:`_cached_load` keeps what ``OmegaConf.load`` made of it)."""
     import yaml
     from yaml.constructor import SafeConstructor
     from yaml.cyaml import CParser
     from yaml.reader import Reader
     from yaml.resolver import Resolver
 
-    parsed: dict = {}  # text -> the object OmegaConf's loader makes of it
-
-    class _CachedLoader(CParser, own):  # type: ignore[misc, valid-type]  # CParser first: libyaml parses
+    class _LibyamlLoader(CParser, own):  # type: ignore[misc, valid-type]  # CParser first: libyaml parses
         def __init__(self, stream: Any) -> None:
             given_text = isinstance(stream, (str, bytes))
             self._text = stream if given_text else stream.read()
@@ -104,15 +103,12 @@ def _cached_loader(own: type) -> type:
             Resolver.__init__(self)
 
         def get_single_data(self) -> Any:
-            text = self._text
-            if text not in parsed:
-                if isinstance(text, str) and Reader.NON_PRINTABLE.search(text):
-                    return self._own_load()
-                try:
-                    parsed[text] = super().get_single_data()
-                except yaml.YAMLError:
-                    return self._own_load()  # OmegaConf's own loader raises its own error
-            return copy.deepcopy(parsed[text])
+            if isinstance(self._text, str) and Reader.NON_PRINTABLE.search(self._text):
+                return self._own_load()
+            try:
+                return super().get_single_data()
+            except yaml.YAMLError:
+                return self._own_load()  # OmegaConf's own loader raises its own error
 
         def _own_load(self) -> Any:
             loader = own(self._text if self._name is None else _stream(self._text, self._name))
@@ -121,4 +117,4 @@ def _cached_loader(own: type) -> type:
             finally:
                 loader.dispose()
 
-    return _CachedLoader
+    return _LibyamlLoader
