@@ -94,8 +94,11 @@ def copy_worktree(dest: Path) -> None:
     files = _git(ROOT, "ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
     for rel in filter(None, files):
         src = ROOT / rel
-        if src.is_file():
-            target = dest / rel
+        target = dest / rel
+        if src.is_symlink():  # deps/'s links stay links (to the copy's own modules)
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.symlink(os.readlink(src), target)
+        elif src.is_file():
             target.parent.mkdir(parents=True, exist_ok=True)
             shutil.copy2(src, target)
 

@@ -354,7 +354,9 @@ def test_dvc_stage_outs_are_exactly_the_stage_outputs(name):
     assert uncovered == [], f"{name} writes {uncovered}, which dvc.yaml does not declare"
     unproduced = [o for o in outs if o not in written and not any(p.startswith(o + "/") for p in written)]
     assert unproduced == [], f"dvc.yaml declares {unproduced} for {name}, which the stage does not write"
-    assert f"{module.replace('.', '/')}.py" in stage["deps"], f"{name}: its module is not a dependency"
+    own = f"{module.replace('.', '/')}.py"
+    linked = [d for d in stage["deps"] if d.startswith("deps/") and (ROOT / d / own).is_symlink()]
+    assert own in stage["deps"] or linked, f"{name}: its module is not a dependency (nor linked in its deps/ folder)"
 
 
 @pytest.mark.parametrize("name", sorted(n for n in DVC_STAGES if n.startswith("train@")))

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Iterator, NoReturn
 
 from pipeline import experiments
-from pipeline.core import numerics
+from pipeline.core import dep_links, numerics
 from zpolicy import lifeline
 from pipeline.core.composition import (  # noqa: F401  (CONF, ROOT, compose_config, load ...: pipeline.core.app's API too)
     CONF,
@@ -253,6 +253,10 @@ def _interrupted(name: str, run: Run | None) -> NoReturn:
 
 
 def _prepare(name: str, outputs, cfg) -> Run | None:
+    if os.environ.get("DVC_ROOT"):  # run by DVC, whose code deps of this stage are deps/<group>/'s links
+        found = dep_links.problems(Path(os.environ["DVC_ROOT"]))
+        if found:
+            raise ValueError(found[0] + (f" (and {len(found) - 1} more)" if len(found) > 1 else ""))
     run_cfg, sections = load(cfg, only_run_experiment=name not in _WHOLE_PIPELINE, no_experiment=name in _NO_EXPERIMENT,
                              own_code_only=name in _OWN_CODE_ONLY)
     declared = outputs(experiments.experiment_class(run_cfg.exp)) if callable(outputs) else outputs

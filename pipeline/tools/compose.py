@@ -2,7 +2,8 @@
 
 ``python -m pipeline.tools.compose [overrides...]`` checks the composition (every key typed and
 range-checked, one line naming the key otherwise) and writes params.yaml;
-``--check`` exits 1 if the committed params.yaml differs from the composition;
+``--check`` exits 1 if the committed params.yaml differs from the composition (2 if ``deps/`` holds no
+symbolic links DVC can follow: :mod:`pipeline.core.dep_links`);
 ``--validate [FILE]`` only checks a params file (default params.yaml), as every stage does first.
 """
 
@@ -14,6 +15,7 @@ import sys
 from omegaconf import OmegaConf
 
 from pipeline.core.app import ROOT, compose_config, load
+from pipeline.core import dep_links
 from pipeline.core.config import ConfigError
 from pipeline.core.io import atomic_write
 
@@ -49,6 +51,10 @@ def main(argv=None) -> int:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if args.check:
+        links = dep_links.problems(ROOT)  # make repro: dvc.yaml's code deps must be links DVC can follow
+        if links:
+            print("\n".join(f"error: {p}" for p in links), file=sys.stderr)
+            return 2
         with open(args.output) as fh:
             current = fh.read()
         if current != text:

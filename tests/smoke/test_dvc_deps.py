@@ -4,8 +4,9 @@ The session's probed smoke ``dvc repro`` (``tests/smoke/smoke_run.py``) records,
 the modules of ``zpolicy/`` and ``pipeline/`` it imported, the files it opened for reading and the config
 keys it read. Then, for every stage of dvc.yaml (DVC's own expansion of ``foreach``):
 
-- its code deps (under ``zpolicy/`` and ``pipeline/``) are exactly those files: nothing missing,
-  and no folder wider than what it imports;
+- its code deps (its group's folder of links ``deps/<group>/`` and the files under ``zpolicy/`` and
+  ``pipeline/`` it names itself) are exactly those files: nothing missing, and no folder wider than what
+  it imports; a failure prints the links to add or remove;
 - every data file it opened is inside one of its deps;
 - every config key it read is in its ``params:``, and every ``params:`` entry is read (by the
   stage, or for a ``foreach`` entry by one of its items);
@@ -47,10 +48,20 @@ def code_closure(repo: Path, record: dict) -> set:
 
 
 def _files(repo: Path, dep: str) -> set:
+    """The files a dep stands for: itself, a folder's files, or the files deps/<group>/'s links link to."""
     path = repo / dep
     if path.is_dir():
-        return {str(p.relative_to(repo)) for p in path.rglob("*") if p.is_file() and "__pycache__" not in p.parts}
+        real = os.path.realpath(repo)
+        return {os.path.relpath(os.path.realpath(p), real) for p in path.rglob("*")
+                if p.is_file() and "__pycache__" not in p.parts}
     return {dep}
+
+
+def _fix(name: str, stage, wrong: dict) -> list:
+    """The commands that make ``name``'s deps/<group>/ link what it imports (the group's other items may differ)."""
+    folder = next((d for d in _deps(stage) if d.startswith("deps/")), f"deps/{_group(name)}")
+    add = [f"mkdir -p {os.path.dirname(f'{folder}/{f}')} && ln -sr {f} {folder}/{f}" for f in wrong["missing"]]
+    return add + [f"rm {folder}/{f}" for f in wrong["not imported"]]
 
 
 def _deps(stage) -> list:
@@ -70,13 +81,14 @@ def test_code_deps_are_exactly_what_each_stage_imports_and_opens(probed):
     repo, records, stages = probed
     wrong = {}
     for name, stage in stages.items():
-        code = [d for d in _deps(stage) if d.startswith(CODE)]
+        code = [d for d in _deps(stage) if d.startswith((*CODE, "deps/"))]
         missing_paths = [d for d in code if not (repo / d).exists()]
         declared = set().union(*(_files(repo, d) for d in code)) if code else set()
         expected = code_closure(repo, records[name])
         if declared != expected or missing_paths:
             wrong[name] = {"missing": sorted(expected - declared), "not imported": sorted(declared - expected),
                            "no such path": missing_paths}
+            wrong[name]["fix"] = _fix(name, stage, wrong[name])
     assert not wrong, "code deps of dvc.yaml differ from the imports:\n" + json.dumps(wrong, indent=1)
 
 

@@ -1,0 +1,1 @@
+../../../zpolicy/__init__.py

@@ -1,0 +1,1 @@
+../../../../zpolicy/plants/__init__.py

@@ -1,0 +1,1 @@
+../../../zpolicy/learn.py

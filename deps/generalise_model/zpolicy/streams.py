@@ -1,0 +1,1 @@
+../../../zpolicy/streams.py

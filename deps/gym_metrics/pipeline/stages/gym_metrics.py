@@ -1,0 +1,1 @@
+../../../../pipeline/stages/gym_metrics.py

@@ -1,0 +1,1 @@
+../../../zpolicy/_files.py

@@ -1,0 +1,1 @@
+../../../../zpolicy/plants/model_params.py

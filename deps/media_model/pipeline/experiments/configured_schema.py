@@ -1,0 +1,1 @@
+../../../../pipeline/experiments/configured_schema.py

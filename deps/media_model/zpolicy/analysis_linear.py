@@ -1,0 +1,1 @@
+../../../zpolicy/analysis_linear.py

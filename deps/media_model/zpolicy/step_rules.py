@@ -1,0 +1,1 @@
+../../../zpolicy/step_rules.py

@@ -1,0 +1,1 @@
+../../../../pipeline/core/__init__.py

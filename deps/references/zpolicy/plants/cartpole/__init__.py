@@ -1,0 +1,1 @@
+../../../../../zpolicy/plants/cartpole/__init__.py

@@ -1,0 +1,1 @@
+../../../zpolicy/learner_config.py

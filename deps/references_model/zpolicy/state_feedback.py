@@ -1,0 +1,1 @@
+../../../zpolicy/state_feedback.py

@@ -1,0 +1,1 @@
+../../../../pipeline/experiments/base.py

@@ -1,0 +1,1 @@
+../../../../pipeline/stages/render_analysis.py

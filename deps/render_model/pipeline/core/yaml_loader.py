@@ -1,0 +1,1 @@
+../../../../pipeline/core/yaml_loader.py

@@ -1,0 +1,1 @@
+../../../../zpolicy/plants/base.py

@@ -1,0 +1,1 @@
+../../../../../pipeline/reporting/sections/__init__.py

@@ -1,0 +1,1 @@
+../../../../../pipeline/tools/sweeps/__init__.py

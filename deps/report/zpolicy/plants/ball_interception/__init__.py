@@ -1,0 +1,1 @@
+../../../../../zpolicy/plants/ball_interception/__init__.py

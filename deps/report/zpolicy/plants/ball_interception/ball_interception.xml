@@ -1,0 +1,1 @@
+../../../../../zpolicy/plants/ball_interception/ball_interception.xml

@@ -1,0 +1,1 @@
+../../../../../zpolicy/plants/ball_interception/model.py

@@ -1,0 +1,1 @@
+../../../../pipeline/experiments/__init__.py

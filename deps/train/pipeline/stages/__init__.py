@@ -1,0 +1,1 @@
+../../../../pipeline/stages/__init__.py

@@ -1,0 +1,1 @@
+../../../zpolicy/policy_file.py

@@ -1,0 +1,1 @@
+../../../../pipeline/core/dep_links.py
