@@ -90,7 +90,8 @@ def _git(repo: Path, *args: str, capture: bool = True) -> str:
 
 
 def copy_worktree(dest: Path) -> None:
-    """The tracked and untracked-but-not-ignored files of the checkout (as tests/test_pipeline.py does)."""
+    """The tracked and untracked-but-not-ignored files of the checkout, the links of ``deps/`` as links (the tests'
+    copies too: tests/conftest.py)."""
     files = _git(ROOT, "ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
     for rel in filter(None, files):
         src = ROOT / rel

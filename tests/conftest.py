@@ -242,17 +242,12 @@ def run_shell(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.Co
 
 
 def copy_worktree(dest):
-    """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git); returns it."""
-    import shutil
+    """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git), as ci/smoke.py
+    copies its own (``deps/``'s links stay links); returns it."""
+    if str(ROOT / "ci") not in sys.path:
+        sys.path.insert(0, str(ROOT / "ci"))
+    import smoke as ci_smoke  # ci/smoke.py, as tests/smoke/smoke_run.py imports it
 
     dest = Path(dest)
-    files = subprocess.run(["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"], cwd=ROOT,
-                           capture_output=True, text=True, check=True).stdout.split("\0")
-    for rel in filter(None, files):
-        if (ROOT / rel).is_symlink():  # deps/'s links stay links (to the copy's own modules)
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            os.symlink(os.readlink(ROOT / rel), dest / rel)
-        elif (ROOT / rel).is_file():
-            (dest / rel).parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(ROOT / rel, dest / rel)
+    ci_smoke.copy_worktree(dest)
     return dest

@@ -10,6 +10,7 @@ No default is ever filled in: ``conf/`` (composed into ``params.yaml``) holds ev
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import functools
 import math
@@ -64,20 +65,30 @@ def typed(cls, node, path: str):
     if missing:
         raise ConfigError(f"{path}.{missing[0]} is missing (every key must be set; see "
                           "docs/configuration.md)")
-    flat = [n for n in names if n not in nested]
+    flat = {n: node[n] for n in names if n not in nested}
     values = {n: _typed_nested(hints[n], node[n], f"{path}.{n}", n in empty_ok) for n in nested}
-    try:
-        merged = OmegaConf.merge(schema, {n: node[n] for n in flat})  # merge copies the cached schema
-        values.update(cast("dict[str, Any]", OmegaConf.to_container(merged)))  # a structured DictConfig's
-    except OmegaConfBaseException as err:
-        key = getattr(err, "full_key", None) or ""
-        raise ConfigError(f"{path}.{key}: {_message(err)}") from None
+    # the same values of the same dataclass check to the same result: a stage types its sections twice (before
+    # Hydra and in its task), a test process hundreds of times; repr tells 1, 1.0 and True apart
+    seen = (cls, repr(flat))
+    checked = _CHECKED.get(seen)
+    if checked is None:
+        try:
+            merged = OmegaConf.merge(schema, flat)  # merge copies the cached schema
+            checked = cast("dict[str, Any]", OmegaConf.to_container(merged))  # a structured DictConfig's
+        except OmegaConfBaseException as err:
+            key = getattr(err, "full_key", None) or ""
+            raise ConfigError(f"{path}.{key}: {_message(err)}") from None
+        _CHECKED[seen] = checked
+    values.update(copy.deepcopy(checked))  # an instance's lists are its own
     try:
         return cls(**values)
     except (TypeError, ValueError) as err:
         text = _message(err)
         join = "." if text.split(" ", 1)[0].split(".")[0].split("[")[0] in names else ": "
         raise ConfigError(f"{path}{join}{text}") from None
+
+
+_CHECKED: dict = {}  # (dataclass, repr of a mapping of its flat fields) -> the values OmegaConf checked them to
 
 
 @functools.cache

@@ -40,7 +40,7 @@ def problems(root: Path) -> list[str]:
             rel = path.relative_to(folder).as_posix()
             if rel == README:
                 continue
-            group, _, target = rel.partition("/")
+            target = rel.partition("/")[2]  # deps/<group>/<target>
             if not path.is_symlink():
                 found.append(f"{FOLDER}/{rel} is no symbolic link: this checkout has none (git config core.symlinks "
                              "true, then check out again), and DVC would hash it instead of the module it stands for")
