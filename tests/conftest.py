@@ -47,9 +47,11 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
     The module runs as ``__main__`` (runpy) with the ``sys.argv``, working directory and environment of that
     command (``extra_env`` on top, no ``HYDRA_FULL_ERROR``); its exit status, stdout and stderr come back as a
     ``CompletedProcess``, an exception that escapes it as Python's traceback and status 1. For what a process
-    would do alike: one-line errors, refusals before any work, small runs with ``workers=1``. Signals, kills,
-    caller numerics, DVC, parallel workers and claimed directories (a claim is held by a pid) need
-    :func:`run_python`; tests/test_in_process.py holds the two to the same answers."""
+    would do alike: one-line errors, refusals before any work, small runs and sweeps with ``workers=1`` and
+    Hydra's basic launcher. The claims of run and sweep directories it took (``pipeline.core.callbacks.claim``:
+    a lock held until the process ends) are released when it returns, as the kernel releases a process's.
+    Signals, kills, caller numerics, DVC, parallel workers and two runs at once need :func:`run_python`;
+    tests/test_in_process.py holds the two to the same answers."""
     import contextlib
     import io
     import logging
@@ -59,7 +61,7 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
 
     from hydra.core.global_hydra import GlobalHydra
 
-    from pipeline.core import app
+    from pipeline.core import app, callbacks
 
     assert args[0] in ("-m", "-c"), f"run_in_process runs `python -m <module> ...` or `python -c <code>`, not {args}"
     out, err = io.StringIO(), io.StringIO()
@@ -70,6 +72,7 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
     saved_env, saved_argv, saved_cwd = dict(os.environ), sys.argv[:], os.getcwd()
     root = logging.getLogger()
     saved_handlers, saved_level = root.handlers[:], root.level
+    claims_before = len(callbacks._held)
     status = 0
     try:
         os.environ.clear()
@@ -97,6 +100,9 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
                 traceback.print_exc()
                 status = 1
     finally:
+        for fd in callbacks._held[claims_before:]:  # the claims this run took end with it, as with a process
+            os.close(fd)
+        del callbacks._held[claims_before:]
         GlobalHydra.instance().clear()
         app._TYPED_AS.clear()
         sys.argv = saved_argv

@@ -250,7 +250,7 @@ def test_two_hand_runs_into_one_directory_cannot_both_run(tmp_path):
     first = _start(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=40", "seed=0", f"hydra.run.dir={out}"])
     try:
         wait_for(lambda: (out / ".hydra").exists(), 60, "the first run to start")
-        second = run(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=1", "seed=1", f"hydra.run.dir={out}"])
+        second = run_here(["-m", "pipeline.stages.train", *SMOKE, f"{UPDATES}=1", "seed=1", f"hydra.run.dir={out}"])
         assert second.returncode != 0
         assert "in use by pid" in second.stderr or "already holds a run" in second.stderr, second.stderr
     finally:
@@ -295,12 +295,12 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     kept = (sweep / "0/history.npz").read_bytes()
-    again = run(args)
+    again = run_here(args)
     assert again.returncode != 0 and "resume=true" in again.stderr
-    changed = run(["-m", "pipeline.stages.train", "-m", "seed=0,1,3", *SMOKE, f"{UPDATES}=3",
-                   f"hydra.sweep.dir={sweep}", "resume=true"])
+    changed = run_here(["-m", "pipeline.stages.train", "-m", "seed=0,1,3", *SMOKE, f"{UPDATES}=3",
+                        f"hydra.sweep.dir={sweep}", "resume=true"])
     assert changed.returncode != 0 and "was started with the overrides" in changed.stderr, changed.stderr
-    resumed = run([*args, "resume=true"])
+    resumed = run_here([*args, "resume=true"])
     assert resumed.returncode == 0, resumed.stderr[-3000:]
     assert "job 0 (" in resumed.stdout and "complete, kept" in resumed.stdout
     assert (sweep / "0/history.npz").read_bytes() == kept
@@ -309,7 +309,7 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
         assert json.loads((sweep / str(n) / "summary.json").read_text())["seed"] == n
     # resuming a complete sweep runs nothing
     before = {p: p.read_bytes() for p in sweep.glob("*/*.npz")}
-    assert run([*args, "resume=true"]).returncode == 0
+    assert run_here([*args, "resume=true"]).returncode == 0
     assert {p: p.read_bytes() for p in sweep.glob("*/*.npz")} == before
 
 
@@ -317,10 +317,10 @@ def test_a_killed_sweep_resumes_rerunning_exactly_the_unfinished_jobs(tmp_path):
 def test_resume_refuses_a_job_directory_it_did_not_write(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, f"{UPDATES}=1", f"hydra.sweep.dir={sweep}"]
-    assert run(args).returncode == 0
+    assert run_here(args).returncode == 0
     (sweep / "1/job.json").unlink()  # job 1's outputs now have no record of who wrote them
     (sweep / "1/summary.json").unlink()
-    res = run([*args, "resume=true"])
+    res = run_here([*args, "resume=true"])
     assert res.returncode != 0 and "not written by this sweep's job" in res.stderr, res.stderr
     assert (sweep / "1/history.npz").exists()
 

@@ -3,7 +3,9 @@ runs) would pass or fail alike with conftest.run_python."""
 
 from __future__ import annotations
 
+import fcntl
 import json
+import os
 
 import pytest
 from conftest import ROOT, SMOKE, run_in_process, run_python
@@ -41,6 +43,23 @@ def test_a_small_run_writes_the_same_bytes_as_a_process(tmp_path):
     for file in ("demo.npz", "demo.json"):
         assert (tmp_path / "here" / file).read_bytes() == (tmp_path / "there" / file).read_bytes(), file
     assert json.loads((tmp_path / "here" / "demo.json").read_text())["steps"] > 0
+
+
+@pytest.mark.slow
+def test_a_sweep_writes_the_same_bytes_as_a_process_and_its_claim_ends_with_the_call(tmp_path):
+    args = ["-m", "pipeline.stages.train", "-m", "seed=0,1", *SMOKE, "cartpole.learners.reg.updates=1"]
+    for name, run in (("here", run_in_process), ("there", run_python)):
+        res = run([*args, f"hydra.sweep.dir={tmp_path / name}"])
+        assert res.returncode == 0, res.stderr[-3000:]
+    for job in ("0", "1"):
+        for file in ("history.npz", "summary.json"):
+            assert (tmp_path / "here" / job / file).read_bytes() == (tmp_path / "there" / job / file).read_bytes()
+    # the sweep directory's claim (a lock held until the process ends) is free again, as after the process
+    fd = os.open(tmp_path / "here" / ".claim", os.O_RDWR)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)  # BlockingIOError while a claim is held
+    finally:
+        os.close(fd)
 
 
 def test_the_caller_state_is_restored(tmp_path, monkeypatch):

@@ -549,11 +549,13 @@ def _arrays():
             "alive": rng.random(11) < 0.5, "scalar": np.float64(2.5)}
 
 
-@pytest.mark.slow
-def test_npz_bytes_are_deterministic_and_round_trip():
+def test_npz_bytes_are_deterministic_and_round_trip(monkeypatch):
     first = npz_bytes(_arrays())
     assert npz_bytes(_arrays()) == first
-    time.sleep(2.1)  # zip timestamps have a 2 s resolution: a wall-clock stamp would differ now
+    # a day later by the clock zipfile stamps entries with (zip timestamps have a 2 s resolution, so a wall-clock
+    # stamp would differ now): the same bytes
+    now = time.time()
+    monkeypatch.setattr(time, "time", lambda: now + 86400.0)
     assert npz_bytes(_arrays()) == first
     with np.load(io.BytesIO(first), allow_pickle=False) as data:
         assert data.files == list(_arrays())  # the given order
@@ -642,7 +644,7 @@ def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
     sweep = tmp_path / "sweep"
     args = ["-m", "pipeline.stages.train", "-m", "learner.alpha=0,0.01", "profile=smoke", "train.runs=1",
             "learner.updates=1", "workers=1", "progress=false", f"hydra.sweep.dir={sweep}"]
-    res = run(args)  # processes of their own: a sweep directory is claimed by the pid that runs it
+    res = run_here(args)
     assert res.returncode == 0, res.stderr[-3000:]
     jobs = sorted(p for p in sweep.iterdir() if p.is_dir())
     assert [p.name for p in jobs] == ["0", "1"]
@@ -656,7 +658,7 @@ def test_two_job_sweep_writes_one_folder_per_job_and_refuses_a_rerun(tmp_path):
             assert h["eval_reward"].shape == (1, 2)  # one run; before and after its one update
     assert alphas == [0.0, 0.01]
     kept = {p: p.read_bytes() for p in sweep.rglob("*") if p.is_file()}
-    again = run(args)
+    again = run_here(args)
     assert again.returncode != 0
     assert "already holds a sweep" in again.stderr
     assert {p: p.read_bytes() for p in sweep.rglob("*") if p.is_file()} == kept

@@ -12,7 +12,7 @@ from hydra import compose, initialize_config_dir
 
 from pipeline.core.app import CONF, load
 from pipeline.tools.sweeps.study import family, rank_key
-from conftest import run_python
+from conftest import run_in_process, run_python
 
 TINY = ["progress=false", "workers=1", "cartpole.train.runs=1", "cartpole.learners.reg.updates=2",
         "cartpole.learners.reg.horizon=100", "cartpole.generalise.horizon=100",
@@ -55,14 +55,14 @@ def test_the_estimator_arms_set_what_their_names_say():
 @pytest.mark.slow
 def test_a_two_value_one_run_study_runs_end_to_end_and_keeps_a_crashed_job(tmp_path):
     sweep = tmp_path / "studies" / "sigma"
-    done = run(["-m", "pipeline.stages.train", "-m", "+sweep=sigma", "cartpole.policy.sigma=1,2", *TINY,
-                f"hydra.sweep.dir={sweep}"])
+    done = run_in_process(["-m", "pipeline.stages.train", "-m", "+sweep=sigma", "cartpole.policy.sigma=1,2", *TINY,
+                           f"hydra.sweep.dir={sweep}"])
     assert done.returncode == 0, done.stderr[-3000:]
     # a third job the sweep asked for crashed before writing anything
     multirun = (sweep / "multirun.yaml").read_text()
     (sweep / "multirun.yaml").write_text(multirun.replace("cartpole.policy.sigma=1,2", "cartpole.policy.sigma=1,2,4"))
     out = tmp_path / "reports"
-    result = run(["-m", "pipeline.tools.study", str(tmp_path / "studies"), "--out", str(out)])
+    result = run_in_process(["-m", "pipeline.tools.study", str(tmp_path / "studies"), "--out", str(out)])
     assert result.returncode == 3, result.stderr  # a job not ok: everything written, exit 3
     summary = json.loads((out / "sigma" / "study.json").read_text())
     labels = [(e["label"], e["status"]) for e in summary["jobs"]]
@@ -73,6 +73,9 @@ def test_a_two_value_one_run_study_runs_end_to_end_and_keeps_a_crashed_job(tmp_p
     assert summary["best"] in ("policy.sigma=1", "policy.sigma=2")
     table = (out / "sigma" / "table.md").read_text()
     assert "1 of 3 jobs did not finish: job 2 (policy.sigma=4: missing)" in table
+    header, *cells = (line.split("|")[1:-1] for line in table.splitlines() if line.startswith("| "))
+    runs = [c.strip() for c in header].index("runs")
+    assert [row[runs].strip() for row in cells] == ["1", "1", ""]  # counts stay counts beside a missing job
     assert (out / "sigma" / "figure.png").read_bytes()[:4] == b"\x89PNG"
     json.dumps(summary, allow_nan=False)
 

@@ -8,8 +8,9 @@ builds a ``DictConfig`` of the result. :func:`install` changes two things:
 - OmegaConf's loader class parses with libyaml (:class:`_LibyamlLoader`: OmegaConf's own loader class, its float
   resolver, its duplicate-key check, no timestamps, its constructors, with libyaml's parser in place of PyYAML's
   reader, scanner, parser and composer);
-- ``OmegaConf.load`` builds the ``DictConfig`` (or ``ListConfig``) of each distinct text once per process and hands
-  out a deep copy of it (a copy is about half the cost of building it), never the one it keeps.
+- ``OmegaConf.load`` builds the ``DictConfig`` (or ``ListConfig``) of each distinct text once per process, keeps it
+  pickled and hands out a new one unpickled from those bytes (about a fifth of the cost of a deep copy, which is
+  about half the cost of building it), never one it handed out before.
 
 A text libyaml refuses (malformed YAML, a duplicate key) or that PyYAML's reader would refuse (a non-printable
 character, which libyaml lets through) is loaded by OmegaConf's own loader from a stream of the same name, so its
@@ -22,10 +23,10 @@ to the same configs and compositions, and to the same errors on malformed texts 
 
 from __future__ import annotations
 
-import copy
 import io
 import os
 import pathlib
+import pickle
 from typing import Any
 
 _ORIGINAL: dict = {}  # OmegaConf's own "get_yaml_loader" and "load", before install()
@@ -67,7 +68,7 @@ def _stream(text: Any, name: str) -> io.IOBase:
 
 def _cached_load(load: Any) -> Any:
     """``OmegaConf.load`` (``load``) building the config of each distinct text once and handing out copies."""
-    made: dict = {}  # text -> the config OmegaConf.load makes of it (only copies of it leave)
+    made: dict = {}  # text -> the config OmegaConf.load makes of it, pickled (each call unpickles a new one)
 
     def cached_load(file_: Any) -> Any:
         if isinstance(file_, (str, pathlib.Path)):  # opened as OmegaConf.load opens it: the same errors
@@ -77,8 +78,8 @@ def _cached_load(load: Any) -> Any:
             return load(file_)  # OmegaConf's TypeError
         text = file_.read()
         if text not in made:
-            made[text] = load(_stream(text, getattr(file_, "name", "<file>")))
-        return copy.deepcopy(made[text])
+            made[text] = pickle.dumps(load(_stream(text, getattr(file_, "name", "<file>"))), pickle.HIGHEST_PROTOCOL)
+        return pickle.loads(made[text])  # noqa: S301  (bytes this process pickled itself)
 
     cached_load.__doc__ = load.__doc__
     return cached_load

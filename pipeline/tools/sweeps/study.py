@@ -166,7 +166,8 @@ def table(summary: dict) -> pd.DataFrame:
         row["same as"] = "" if e["same_as"] is None else e["same_as"]
         row["note"] = e["note"]
         rows.append(row)
-    return pd.DataFrame(rows).fillna("")
+    # object columns: a job without stats leaves its cells empty without turning the others' counts into floats
+    return pd.DataFrame(rows, dtype=object).fillna("")
 
 
 def sentences(summary: dict) -> list[str]:
