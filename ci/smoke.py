@@ -30,12 +30,7 @@
   ``reports/smoke/`` of the checkout and write ``reports/smoke/outputs.json``, to be committed with
   the change that moved them.
 
-The copy has no dvc.lock (it is deleted, so every stage runs from nothing and a stale committed
-dvc.lock neither helps nor fails the check) and a ``.venv`` linked to the checkout's, which the
-stage commands name (``"$DVC_ROOT"/.venv/bin/python``). Every command runs with ``.venv/bin`` (any
-virtualenv's ``bin``) removed from PATH, as the README's ``.venv/bin/dvc repro`` runs from a plain
-shell: a stage that looked ``python`` up on PATH would fail the run.
-
+The copy is made by ``ci/smoke_copy.py`` (no dvc.lock, ``.venv`` linked, PATH without it).
 The checkout itself is never used to run the pipeline: nothing under data/ or reports/ changes
 there except ``reports/smoke/`` on ``update`` and the report directory on ``check``.
 Set ``ZP_SMOKE_KEEP=1`` to keep the temporary copy (its path is printed).
@@ -52,66 +47,12 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-BIN = Path(sys.executable).parent
-SMOKE = Path("reports/smoke")          # committed smoke baseline, relative to the repository root
-METRICS = Path("reports/metrics")      # where the pipeline writes its metrics
-GENERATED = ("data", "reports/figures", "reports/plots", "reports/metrics")
-MANIFEST = SMOKE / "outputs.json"      # sha256 of the committed smoke run's outputs (make smoke)
-RENDERED = ("reports/media/",)         # drawn by the system's OpenGL (Mesa's EGL): not in the manifest
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import verdict as verdict_mod  # noqa: E402  (ci/verdict.py, stdlib only)
-
-
-def path_without_venv(path: str) -> str:
-    """``path`` (a PATH value) without any virtualenv's ``bin`` (a folder beside a ``pyvenv.cfg``)."""
-    return os.pathsep.join(p for p in path.split(os.pathsep) if p and not (Path(p).parent / "pyvenv.cfg").is_file())
-
-
-def _env(repo: Path) -> dict:
-    """The environment of every command in the copy: PATH without .venv/bin, as the README's commands run.
-
-    The stage commands name their interpreter themselves (``"$DVC_ROOT"/.venv/bin/python`` in
-    dvc.yaml), so a smoke run that passes proves that ``.venv/bin/dvc repro`` needs no activated
-    environment. DVC_ROOT is left for DVC to set (an inherited one would point the stages elsewhere).
-    """
-    env = {k: v for k, v in os.environ.items() if k not in ("VIRTUAL_ENV", "DVC_ROOT")}
-    return dict(env, PATH=path_without_venv(os.environ.get("PATH", "")) or os.defpath, PYTHONPATH=str(repo),
-                DVC_NO_ANALYTICS="1", HYDRA_FULL_ERROR="1", GIT_TERMINAL_PROMPT="0")
-
-
-def _git(repo: Path, *args: str, capture: bool = True) -> str:
-    res = subprocess.run(["git", "-c", "user.email=ci@localhost", "-c", "user.name=ci", *args], cwd=repo,
-                         check=True, capture_output=capture, text=True)
-    return res.stdout if capture else ""
-
-
-def copy_worktree(dest: Path) -> None:
-    """The tracked and untracked-but-not-ignored files of the checkout, the links of ``deps/`` as links (the tests'
-    copies too: tests/conftest.py)."""
-    files = _git(ROOT, "ls-files", "-z", "--cached", "--others", "--exclude-standard").split("\0")
-    for rel in filter(None, files):
-        src = ROOT / rel
-        target = dest / rel
-        if src.is_symlink():  # deps/'s links stay links (to the copy's own modules)
-            target.parent.mkdir(parents=True, exist_ok=True)
-            os.symlink(os.readlink(src), target)
-        elif src.is_file():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            shutil.copy2(src, target)
-
-
-def link_venv(repo: Path) -> None:
-    """``repo/.venv`` -> the checkout's ``.venv`` (what the stage commands run), kept out of git there."""
-    venv = ROOT / ".venv"
-    if not (venv / "bin" / "python").exists():
-        raise RuntimeError(f"no {venv}/bin/python, which the stage commands in dvc.yaml run: `make setup` first")
-    (repo / ".venv").symlink_to(venv.resolve(), target_is_directory=True)
-    with open(repo / ".git" / "info" / "exclude", "a") as fh:
-        fh.write("/.venv\n")  # .gitignore's `.venv/` matches a directory, not a symlink to one
+from smoke_copy import (  # noqa: E402  (ci/smoke_copy.py: the temporary copy the run works in)
+    BIN, GENERATED, MANIFEST, METRICS, RENDERED, ROOT, SMOKE, _env, _git, copy_worktree, dvc, prepare, run_smoke)
 
 
 def load_params(path: Path) -> dict:
@@ -133,47 +74,6 @@ def params_verdict(repo: Path) -> tuple[list, str]:
                       "run's params with: run `make smoke` and commit `reports/smoke/`.\n")
     changes = verdict_mod.params_changes(load_params(baseline), load_params(repo / "params.yaml"))
     return changes, verdict_mod.render_params(changes, f"{SMOKE}/params.yaml")
-
-
-def prepare(repo: Path) -> list[str]:
-    """Commit the committed smoke results as the baseline of ``repo``; returns notes for the report."""
-    notes = []
-    for rel in GENERATED:
-        shutil.rmtree(repo / rel, ignore_errors=True)
-    (repo / "dvc.lock").unlink(missing_ok=True)
-    smoke = repo / SMOKE
-    if (smoke / "params.yaml").is_file():
-        shutil.copy2(smoke / "params.yaml", repo / "params.yaml")
-    else:
-        notes.append(f"no committed `{SMOKE}/params.yaml`: params are diffed against the default `params.yaml`")
-    committed = sorted((smoke / "metrics").glob("*.json")) if (smoke / "metrics").is_dir() else []
-    if committed:
-        (repo / METRICS).mkdir(parents=True)
-        for p in committed:
-            shutil.copy2(p, repo / METRICS / p.name)
-    else:
-        notes.append(f"no committed smoke metrics in `{SMOKE}/metrics/`: run `make smoke` and commit them")
-    _git(repo, "init", "-q")
-    link_venv(repo)
-    _git(repo, "add", "-A")
-    _git(repo, "commit", "-q", "--no-verify", "-m", "committed smoke baseline")
-    return notes
-
-
-def run_smoke(repo: Path, log: Path) -> float:
-    """compose profile=smoke + dvc repro in ``repo``; returns wall seconds. Raises on failure."""
-    start = time.perf_counter()
-    with open(log, "w") as fh:
-        for cmd in ([sys.executable, "-m", "pipeline.tools.compose", "profile=smoke"], [str(BIN / "dvc"), "repro"]):
-            fh.write(f"$ {' '.join(cmd)}\n")
-            fh.flush()
-            res = subprocess.run(cmd, cwd=repo, env=_env(repo), stdout=fh, stderr=subprocess.STDOUT, text=True)
-            if res.returncode != 0:
-                fh.flush()
-                tail = log.read_text()[-4000:]
-                raise RuntimeError(f"`{' '.join(cmd[-2:])}` failed with exit code {res.returncode} "
-                                   f"(log {log}):\n{tail}")
-    return time.perf_counter() - start
 
 
 def snapshot(repo: Path) -> dict:
@@ -217,16 +117,6 @@ def manifest(repo: Path) -> dict:
 def write_manifest(repo: Path, path: Path) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(manifest(repo), indent=1, sort_keys=True) + "\n")
-
-
-def keep_run(repo: Path, dest: Path, seconds: float) -> None:
-    """Copy a prepared and reproduced smoke copy to ``dest`` for ``check --run`` (the tests' run, for CI).
-
-    ``<dest>.json`` is written last: once it exists the copy is complete (``.ci/run`` starts the check then).
-    """
-    shutil.rmtree(dest, ignore_errors=True)
-    shutil.copytree(repo, dest, symlinks=True)
-    (dest.parent / f"{dest.name}.json").write_text(json.dumps({"seconds": round(seconds, 1)}) + "\n")
 
 
 def reproducibility(repo: Path, log: Path) -> list[str]:
@@ -287,13 +177,6 @@ def other_numerics(repo: Path, before: dict, log: Path) -> list[str]:
             for rel in sorted(set(before) | set(after)) if before.get(rel) != after.get(rel)]
 
 
-def dvc(repo: Path, *args: str) -> str:
-    res = subprocess.run([str(BIN / "dvc"), *args], cwd=repo, env=_env(repo), capture_output=True, text=True)
-    if res.returncode != 0:
-        raise RuntimeError(f"`dvc {' '.join(args)}` failed ({res.returncode}):\n{res.stderr}")
-    return res.stdout
-
-
 @contextlib.contextmanager
 def smoke_run(keep: bool):
     """A prepared, reproduced temporary copy: yields (repo, notes, seconds, log), then removes it."""
@@ -317,7 +200,7 @@ def smoke_run(keep: bool):
 
 @contextlib.contextmanager
 def kept_run(run_dir: Path):
-    """The tests' smoke copy (:func:`keep_run`) as :func:`smoke_run` yields it; it is removed afterwards."""
+    """The tests' smoke copy (``smoke_copy.keep_run``) as :func:`smoke_run` yields it; it is removed afterwards."""
     info = json.loads((run_dir.parent / f"{run_dir.name}.json").read_text())
     log = run_dir.parent / f"{run_dir.name}.log"
     print(f"smoke: checking the tests' smoke run in {run_dir} (tests/smoke/smoke_run.py)", flush=True)

@@ -248,12 +248,12 @@ def run_shell(cmd: str, cwd: Path = ROOT, timeout: float = 300) -> subprocess.Co
 
 
 def copy_worktree(dest):
-    """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git), as ci/smoke.py
-    copies its own (``deps/``'s links stay links); returns it."""
+    """Copy the repository's tracked and untracked-but-not-ignored files into ``dest`` (no .git), as the smoke
+    check copies its own (ci/smoke_copy.py; ``deps/``'s links stay links); returns it."""
     if str(ROOT / "ci") not in sys.path:
         sys.path.insert(0, str(ROOT / "ci"))
-    import smoke as ci_smoke  # ci/smoke.py, as tests/smoke/smoke_run.py imports it
+    import smoke_copy  # ci/smoke_copy.py, as tests/smoke/smoke_run.py imports it
 
     dest = Path(dest)
-    ci_smoke.copy_worktree(dest)
+    smoke_copy.copy_worktree(dest)
     return dest

@@ -29,8 +29,9 @@ def _load(name: str, path: Path):
 
 
 verdict = _load("ci_verdict", ROOT / "ci" / "verdict.py")
-sys.path.insert(0, str(ROOT / "ci"))  # ci/smoke.py imports ci/verdict.py as `verdict`
+sys.path.insert(0, str(ROOT / "ci"))  # ci/smoke.py imports ci/verdict.py and ci/smoke_copy.py by their names
 smoke = _load("ci_smoke", ROOT / "ci" / "smoke.py")
+import smoke_copy  # noqa: E402  (ci/smoke_copy.py, the module ci/smoke.py imports)
 
 ROBOT = "reports/metrics/robot.json"
 
@@ -283,7 +284,7 @@ def test_check_takes_the_tests_kept_run_and_falls_back_to_its_own(tmp_path, monk
         yield tmp_path / "own", [], 1.0, tmp_path / "own.log"
 
     source = _fake_run(tmp_path / "src", {"data/x.json": "1"})
-    smoke.keep_run(source, tmp_path / "kept" / "smoke-run", 12.34)
+    smoke_copy.keep_run(source, tmp_path / "kept" / "smoke-run", 12.34)
     assert json.loads((tmp_path / "kept" / "smoke-run.json").read_text()) == {"seconds": 12.3}
 
     def fake_check_body(repo):

@@ -1,10 +1,11 @@
 """The one probed smoke ``dvc repro`` that the tests of ``tests/smoke/`` share, and their DVC helpers.
 
 :func:`probed` runs the smoke profile of the whole pipeline (``python -m pipeline.tools.compose
-profile=smoke && dvc repro``) in a copy of this commit prepared as ``ci/smoke.py`` prepares its own, with
-``tests/smoke/probe`` on PYTHONPATH: its ``sitecustomize`` records, for every stage process, the modules of
-``zpolicy/`` and ``pipeline/`` it imported (transitively, at run time, lazy imports included), the files it
-opened for reading (the MJCF files among them) and the config keys the typed config handed out.
+profile=smoke && dvc repro``) in a copy of this commit prepared as the smoke check prepares its own
+(``ci/smoke_copy.py``), with ``tests/smoke/probe`` on PYTHONPATH: its ``sitecustomize`` records, for every stage
+process, the modules of ``zpolicy/`` and ``pipeline/`` it imported (transitively, at run time, lazy imports
+included), the files it opened for reading (the MJCF files among them) and the config keys the typed config
+handed out.
 
 The run is made once per pytest session, by whichever pytest-xdist worker asks first: the others wait for
 it on a file lock in the session's shared temporary folder and read the same copy. A failed run is recorded
@@ -33,7 +34,7 @@ import pytest
 from conftest import BIN, PY, ROOT, copy_worktree
 
 sys.path.insert(0, str(ROOT / "ci"))
-import smoke as ci_smoke  # noqa: E402  (ci/smoke.py: the smoke check's copy and its snapshot)
+import smoke_copy  # noqa: E402  (ci/smoke_copy.py: the smoke check's copy)
 
 PROBE = Path(__file__).resolve().parent / "probe"
 
@@ -70,7 +71,7 @@ def _reproduce(root: Path) -> None:
     from dvc.repo import Repo
 
     repo = copy_worktree(root / "repo")
-    ci_smoke.prepare(repo)  # as ci/smoke.py prepares its copy: no dvc.lock, no generated outputs, one commit
+    smoke_copy.prepare(repo)  # as the smoke check prepares its copy: no dvc.lock, no generated outputs, one commit
     run_ok([PY, "-m", "pipeline.tools.compose", "profile=smoke"], repo)
     probe_dir = root / "probe"
     probe_dir.mkdir()
@@ -81,7 +82,7 @@ def _reproduce(root: Path) -> None:
         kept.parent.mkdir(parents=True, exist_ok=True)
         (kept.parent / f"{kept.name}.log").write_text(f"$ dvc repro (tests/smoke/smoke_run.py, probed)\n"
                                                         f"{res.stdout}{res.stderr}")
-        ci_smoke.keep_run(repo, kept, time.perf_counter() - start)  # last: its <run>.json says the copy is complete
+        smoke_copy.keep_run(repo, kept, time.perf_counter() - start)  # last: its <run>.json says the copy is complete
     stages = {s.name: s for s in Repo(str(repo)).index.stages}
     by_argv = {tuple(shlex.split(s.cmd)[1:]): name for name, s in stages.items()}
     records = {}

@@ -14,7 +14,7 @@ import shlex
 import subprocess
 from pathlib import Path
 
-from smoke_run import ci_smoke
+from smoke_run import smoke_copy
 
 from conftest import copy_worktree
 from conftest import run_shell as run
@@ -22,10 +22,10 @@ from conftest import run_shell as run
 
 def copy_of_the_repository(dest: Path) -> Path:
     """The tracked and untracked-but-not-ignored files, a git repository, and ``.venv`` linked in (as the smoke
-    check's copy: ci/smoke.py's link_venv)."""
+    check's copy: ci/smoke_copy.py's link_venv)."""
     copy_worktree(dest)
     subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
-    ci_smoke.link_venv(dest)
+    smoke_copy.link_venv(dest)
     return dest
 
 
