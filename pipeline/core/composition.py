@@ -65,15 +65,17 @@ def expand_shorthand(argv: list) -> tuple[list, dict]:
 
 def _precheck(argv: list) -> None:
     """Compose and type a single run's config before Hydra starts, so that a mistake is one line and
-    Hydra creates no run directory. A multirun's jobs are checked by each job (``task``)."""
+    Hydra creates no run directory. A multirun's jobs are checked by each job (``task``).
+
+    It composes exactly the overrides Hydra's run composes next, its own included (``hydra.run.dir=``,
+    ``hydra.job.name=``), so that the stage can hand Hydra this composition (:func:`pipeline.core.app.stage`)."""
     takes_value = ("--config-dir", "-cd", "--config-name", "-cn", "--config-path", "-cp", "--info", "-i",
                    "--experimental-rerun", "--package", "-p")
     _check_overrides([arg for i, arg in enumerate(argv)
                       if not (arg.startswith("-") or (i > 0 and argv[i - 1] in takes_value))])
     if any(a.startswith("-") for a in argv):
         return  # multirun, --help, --cfg, --config-dir ...: Hydra's own handling
-    overrides = [a for a in argv if not a.startswith(("hydra.", "hydra/", "+hydra", "~hydra"))]
-    load(compose_config(overrides))
+    load(compose_config(argv))
 
 
 def compose_config(overrides=()):
