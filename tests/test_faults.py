@@ -424,6 +424,17 @@ def test_an_unknown_group_option_or_key_is_one_line_from_compose_and_from_a_stag
 
 
 @pytest.mark.slow
+def test_an_unknown_hydra_key_of_a_stage_is_one_line_before_any_run_directory(tmp_path):
+    """The check before Hydra starts composes Hydra's own overrides too (it used to pass them to Hydra, whose
+    error took six lines, a hint about HYDRA_FULL_ERROR among them, and exit status 1)."""
+    res = run_here(["-m", "pipeline.stages.train", "hydra.nope=1", f"hydra.run.dir={tmp_path / 'r'}"])
+    assert res.returncode == 2, res.stderr[-2000:]
+    assert res.stderr.splitlines() == ["error: hydra.nope is not a config key (`python -m pipeline.stages.<stage> "
+                                       "--help`; docs/configuration.md)"]
+    assert not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
 def test_compose_names_the_group_as_typed_with_its_options():
     from pipeline.tools.compose import compose
     from pipeline.core.config import ConfigError
