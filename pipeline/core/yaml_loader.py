@@ -1,9 +1,10 @@
 """OmegaConf's YAML loading on libyaml's parser, each text loaded once per process: the same configs, sooner.
 
 Every composition reads its YAML files (``conf/``, or ``params.yaml`` under DVC, and Hydra's own) through
-``OmegaConf.load``, about 22 files a composition, and a stage composes at least twice (its check before Hydra
-starts and Hydra's run; :mod:`pipeline.core.app`). OmegaConf parses them with PyYAML's pure-Python loader and then
-builds a ``DictConfig`` of the result. :func:`install` changes two things:
+``OmegaConf.load``, about 22 files a composition, and a process composes often (a stage its check before Hydra
+starts, which Hydra's run reuses, and the shorthand's default learner; :mod:`pipeline.core.app`; a test process
+hundreds of times). OmegaConf parses them with PyYAML's pure-Python loader and then builds a ``DictConfig`` of the
+result. :func:`install` changes two things:
 
 - OmegaConf's loader class parses with libyaml (:class:`_LibyamlLoader`: OmegaConf's own loader class, its float
   resolver, its duplicate-key check, no timestamps, its constructors, with libyaml's parser in place of PyYAML's
