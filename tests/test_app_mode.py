@@ -56,12 +56,12 @@ def test_dvcs_form_probes_unless_its_params_file_plainly_sets_no_mode(params, tm
 def test_the_probe_replaced_is_hydras_and_is_put_back():
     assert list(inspect.signature(Hydra.get_mode).parameters) == ["self", "config_name", "overrides"]
     probe = Hydra.get_mode
-    with app._no_mode_probe(["seed=1"]):
+    with app._no_mode_probe(app.mode_is_unset(["seed=1"])):
         assert Hydra.get_mode is app._mode_unset
-    with pytest.raises(RuntimeError), app._no_mode_probe([]):
+    with pytest.raises(RuntimeError), app._no_mode_probe(app.mode_is_unset([])):
         raise RuntimeError
     assert Hydra.get_mode is probe
-    with app._no_mode_probe(["hydra.mode=RUN"]):
+    with app._no_mode_probe(app.mode_is_unset(["hydra.mode=RUN"])):
         assert Hydra.get_mode is probe
 
 

@@ -153,8 +153,9 @@ def stage(name: str, outputs):
                     _TYPED_AS.update(typed_as)
                     # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
                     argv.append(f"hydra.job.name={name}")
+                    unset = mode_is_unset(argv)
                     with composed.keeping():  # what Hydra's run composes: hydra.mode=RUN added where it finds none
-                        _precheck([*argv, "hydra.mode=RUN"] if mode_is_unset(argv) else argv)
+                        _precheck([*argv, "hydra.mode=RUN"] if unset else argv)
                 except ConfigError as err:
                     _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
                 except KeyboardInterrupt:
@@ -162,7 +163,7 @@ def stage(name: str, outputs):
                 sys.argv = [sys.argv[0]] + argv
                 _register_resolvers()
                 try:
-                    with _no_mode_probe(argv):
+                    with _no_mode_probe(unset):
                         hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
                 except KeyboardInterrupt:  # before the task started (the task reports its own)
                     _interrupted(name, None)
@@ -198,14 +199,14 @@ def mode_is_unset(argv: list, cwd: Path | None = None) -> bool:
 
 
 @contextlib.contextmanager
-def _no_mode_probe(argv: list) -> Iterator[None]:
+def _no_mode_probe(unset: bool) -> Iterator[None]:
     """Hydra's probe of the run mode (``Hydra.get_mode`` composes the whole config in MULTIRUN mode to read
-    ``hydra.mode``, one of a stage's three compositions) answered "none" without composing, where
-    :func:`mode_is_unset` shows it could find nothing else; Hydra then runs a single run, or a multirun with
-    ``-m``, as after its own probe. Anywhere else the probe is Hydra's own."""
+    ``hydra.mode``) answered "none" without composing where ``unset`` (:func:`mode_is_unset` of the arguments)
+    shows it could find nothing else; Hydra then runs a single run, or a multirun with ``-m``, as after its own
+    probe. Anywhere else the probe is Hydra's own."""
     from hydra._internal.hydra import Hydra
 
-    if not mode_is_unset(argv):
+    if not unset:
         yield
         return
     probe = Hydra.get_mode
