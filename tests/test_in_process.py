@@ -1,5 +1,5 @@
 """conftest.run_in_process answers as a real process does: the tests that use it (one-line errors, refusals, small
-runs) would pass or fail alike with conftest.run_python."""
+runs and sweeps) would pass or fail alike with conftest.run_python."""
 
 from __future__ import annotations
 
