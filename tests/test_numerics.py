@@ -35,12 +35,14 @@ def _cpu_flags() -> set:
 
 
 def caller_environments() -> dict:
-    """Caller environments that conflict with the pin and with each other (kernels this CPU can run)."""
+    """Caller environments that conflict with the pin and with each other (kernels this CPU can run).
+
+    The pin's own settings are not among them: a stage overrides the caller's before numpy loads
+    (test_pin_overrides_the_callers_settings), so a caller that sets them gives the stage the very environment
+    "unset" gives it."""
     flags = _cpu_flags()
     envs = {
         "unset": {},
-        "Haswell-1thread-pinned-numpy": {"OPENBLAS_CORETYPE": "Haswell", "OPENBLAS_NUM_THREADS": "1",
-                                         "NPY_DISABLE_CPU_FEATURES": numerics.NUMPY_DISABLED},
         "SandyBridge-2threads-numpy-baseline": {"OPENBLAS_CORETYPE": "SandyBridge", "OMP_NUM_THREADS": "2",
                                                 "NPY_DISABLE_CPU_FEATURES": "X86_V3 " + numerics.NUMPY_DISABLED},
         "Prescott-2threads": {"OPENBLAS_CORETYPE": "Prescott", "OPENBLAS_NUM_THREADS": "2"},
@@ -86,7 +88,7 @@ def test_chaotic_training_gives_the_same_bytes_under_every_caller_environment(tr
     first_name, (first, _, _) = next(iter(trainings.items()))
     differ = [name for name, (data, _, _) in trainings.items() if data != first]
     assert not differ, f"history.npz under {differ} differs from the one under {first_name}"
-    assert len(trainings) >= 4
+    assert len(trainings) >= 3
 
 
 @pytest.mark.slow

@@ -182,9 +182,11 @@ def test_omegaconf_load_of_a_file_and_of_a_stream_give_what_omegaconfs_own_loade
 
 @pytest.mark.slow
 def test_a_composition_of_conf_is_the_same_with_omegaconfs_own_loader(monkeypatch):
+    from pipeline.core import composition_cache
     from pipeline.core.composition import compose_config
 
     overrides = [["exp=cartpole"], ["exp=robot", "profile=smoke"], ["exp=inverted_pendulum", "variant=enac"]]
     ours = [OmegaConf.to_yaml(compose_config(o)) for o in overrides]
     _own_loading(monkeypatch)
+    composition_cache.clear()  # composed again, not handed the compositions kept above
     assert ours == [OmegaConf.to_yaml(compose_config(o)) for o in overrides]

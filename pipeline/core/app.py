@@ -15,7 +15,6 @@ import dataclasses
 import json
 import logging
 import os
-import pickle
 import sys
 import time
 from dataclasses import dataclass
@@ -147,26 +146,26 @@ def stage(name: str, outputs):
 
         def main():
             typed_as = {}
-            with _ComposedOnce() as composed:
-                try:
-                    argv, typed_as = expand_shorthand(sys.argv[1:])
-                    _TYPED_AS.update(typed_as)
-                    # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
-                    argv.append(f"hydra.job.name={name}")
-                    unset = mode_is_unset(argv)
-                    with composed.keeping():  # what Hydra's run composes: hydra.mode=RUN added where it finds none
-                        _precheck([*argv, "hydra.mode=RUN"] if unset else argv)
-                except ConfigError as err:
-                    _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
-                except KeyboardInterrupt:
-                    _interrupted(name, None)
-                sys.argv = [sys.argv[0]] + argv
-                _register_resolvers()
-                try:
-                    with _no_mode_probe(unset):
-                        hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
-                except KeyboardInterrupt:  # before the task started (the task reports its own)
-                    _interrupted(name, None)
+            try:
+                argv, typed_as = expand_shorthand(sys.argv[1:])
+                _TYPED_AS.update(typed_as)
+                # the job is named after the stage (log file <stage>.log, outputs/<stage>/...)
+                argv.append(f"hydra.job.name={name}")
+                unset = mode_is_unset(argv)
+                # the check composes what Hydra's run composes next (hydra.mode=RUN added where Hydra finds no
+                # mode), so that Hydra's run is handed that composition (pipeline.core.composition_cache)
+                _precheck([*argv, "hydra.mode=RUN"] if unset else argv)
+            except ConfigError as err:
+                _fail(f"error: {_as_typed(str(err), typed_as)}", 2)
+            except KeyboardInterrupt:
+                _interrupted(name, None)
+            sys.argv = [sys.argv[0]] + argv
+            _register_resolvers()
+            try:
+                with _no_mode_probe(unset):
+                    hydra.main(config_path=str(CONF), config_name="config", version_base="1.3")(task)()
+            except KeyboardInterrupt:  # before the task started (the task reports its own)
+                _interrupted(name, None)
 
         main.__doc__ = fn.__doc__
         return main
@@ -220,55 +219,6 @@ def _no_mode_probe(unset: bool) -> Iterator[None]:
 def _mode_unset(self: object, config_name: str | None, overrides: list) -> None:
     """What ``Hydra.get_mode`` returns for a config that sets no ``hydra.mode``."""
     return None
-
-
-class _ComposedOnce:
-    """Hydra's composition of a single run handed the stage's check's (:func:`_precheck` composes the very
-    overrides Hydra's run composes next, ``hydra.mode=RUN`` included, which Hydra adds when it finds no mode),
-    instead of composing ``conf/`` a second time.
-
-    While :meth:`keeping`, each composition (``ConfigLoaderImpl.load_configuration``) is kept, pickled; the next
-    composition, inside this context, with the same config name, overrides, run mode, search path and working
-    directory unpickles it instead, once. A composition reads nothing else that can change in between (the files
-    of ``conf/``, and the variables ``hydra.job.env_copy`` names, in the same process a moment later;
-    ``from_shell`` only words an error, and a failed composition is not kept). Anywhere else, a multirun's
-    compositions included, Hydra composes as before; the loader is Hydra's own again on leaving.
-    """
-
-    def __enter__(self) -> _ComposedOnce:
-        from hydra._internal.config_loader_impl import ConfigLoaderImpl
-
-        own = ConfigLoaderImpl.load_configuration
-        self._kept: dict = {}
-        self._keeping = False
-        self._restore = lambda: setattr(ConfigLoaderImpl, "load_configuration", own)
-
-        def load_configuration(loader, config_name, overrides, run_mode, from_shell=True,
-                               validate_sweep_overrides=True):
-            key = (config_name, tuple(overrides), run_mode, validate_sweep_overrides, os.getcwd(),
-                   tuple((p.provider, p.path) for p in loader.config_search_path.get_path()))
-            if not self._keeping and key in self._kept:
-                return pickle.loads(self._kept.pop(key))  # noqa: S301  (bytes this process pickled itself)
-            cfg = own(loader, config_name, overrides, run_mode, from_shell, validate_sweep_overrides)
-            if self._keeping:
-                self._kept[key] = pickle.dumps(cfg, pickle.HIGHEST_PROTOCOL)
-            return cfg
-
-        ConfigLoaderImpl.load_configuration = load_configuration  # type: ignore[method-assign]
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self._restore()
-        self._kept.clear()
-
-    @contextlib.contextmanager
-    def keeping(self) -> Iterator[None]:
-        """Keep the compositions made inside."""
-        self._keeping = True
-        try:
-            yield
-        finally:
-            self._keeping = False
 
 
 def _report_numerics(stage_name: str) -> None:

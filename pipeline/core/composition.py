@@ -11,7 +11,7 @@ import re
 from typing import Any, cast
 
 from pipeline import experiments
-from pipeline.core import yaml_loader
+from pipeline.core import composition_cache, yaml_loader
 from pipeline.core.config import ConfigError, RunConfig, plain, typed
 from pipeline.core.io import ROOT
 
@@ -337,6 +337,8 @@ def _as_typed(text: str, typed_as: dict) -> str:
 
 # registered on import, so that any composition of conf/ after importing the pipeline resolves them
 # (Hydra's own compose API in the tests, a multirun's jobs); and so is the YAML loader every composition reads its
-# files with (OmegaConf's, on libyaml, each text loaded once per process: pipeline.core.yaml_loader)
+# files with (OmegaConf's, on libyaml, each text loaded once per process: pipeline.core.yaml_loader), and the keeping
+# of compositions (each composition of conf/ made once per process for the same inputs: pipeline.core.composition_cache)
 _register_resolvers()
 yaml_loader.install()
+composition_cache.install(CONF)

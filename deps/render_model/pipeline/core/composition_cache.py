@@ -1,0 +1,1 @@
+../../../../pipeline/core/composition_cache.py
