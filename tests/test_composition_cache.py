@@ -1,6 +1,7 @@
 """Each composition of ``conf/`` is made once per process for the same inputs (``pipeline.core.composition_cache``):
 a hand-run stage composes once (its check's composition is Hydra's run's), a sweep each job once, and what a caller
-is handed is what Hydra composes, a new copy each time; anything that composes differently composes again."""
+is handed is what Hydra composes, a new copy each time; what composes differently (another environment, working
+directory or config folder, a failed composition, an edited file of ``conf/``: its signature) composes again."""
 
 from __future__ import annotations
 
