@@ -117,12 +117,14 @@ def run_in_process(args, *, cwd=ROOT, extra_env: dict | None = None) -> subproce
 # Files by their wall time in the suite, longest first (pytest --durations), handed out in this order
 # (pyproject.toml: --dist loadfile --no-loadscope-reorder). pytest-xdist starts each worker with one file and
 # then gives each a second, so the third is a short one: the worker that runs the longest holds no long file
-# back until that one ends. In tests/smoke/ (`make test-smoke`) the first worker runs the session's smoke
-# `dvc repro` (test_dvc_deps.py), the second waits for it and then adds a plant to a copy of it
-# (test_added_plant.py) while the first checks the deps and the single-stage run.
-LONGEST_FIRST = ("test_dvc_deps.py", "test_added_plant.py", "test_faults.py", "test_annotations.py",
-                 "test_studies.py", "test_pipeline.py", "test_configured.py", "test_docs.py", "test_play.py",
-                 "test_policy_stages.py", "test_sweeps.py", "test_in_process.py", "test_numerics.py",
+# back until that one ends. In tests/smoke/ (`make test-smoke`) one worker first runs the single-stage
+# check (test_dvc_single_stage.py, which needs no smoke run) while the other runs the session's smoke
+# `dvc repro` (test_dvc_deps.py); then the first adds a plant to a copy of that run (test_added_plant.py,
+# the longest after it) while the second checks the deps. Run last, the single-stage check lengthened the
+# longer worker's tail by its 6 s.
+LONGEST_FIRST = ("test_dvc_single_stage.py", "test_dvc_deps.py", "test_added_plant.py", "test_faults.py",
+                 "test_annotations.py", "test_studies.py", "test_pipeline.py", "test_configured.py", "test_docs.py",
+                 "test_play.py", "test_policy_stages.py", "test_sweeps.py", "test_in_process.py", "test_numerics.py",
                  "test_readme_commands.py", "test_media.py")
 
 
