@@ -56,13 +56,29 @@ def run_ok(args, repo: Path, probe_dir: Path | None = None, timeout=900) -> subp
 def dvc_status(repo: Path) -> set:
     """The stages ``dvc status`` finds stale: DVC's ``Repo.status``, which ``dvc status --json`` prints, called in
     this process instead of starting the command twelve times in tests/smoke/ (three calls in one process took
-    0.74 of the CPU time of three commands, interleaved: the command's start is about 40% of a call)."""
-    import contextlib
+    0.74 of the CPU time of three commands, interleaved: the command's start is about 40% of a call).
 
+    DVC parses the params file anew for every stage that lists params (ruamel, 39 times the same params.yaml
+    in a call): here each content of a file is parsed once per call and every stage gets its own copy of the
+    result (``dvc.dependency.param.load_path``), so DVC compares the same values and decides the same."""
+    import contextlib
+    import copy
+    from unittest import mock
+
+    from dvc.dependency import param
     from dvc.repo import Repo
 
+    parsed: dict = {}
+    load_path = param.load_path
+
+    def load_once(path, fs, **kwargs):
+        key = (path, repr(sorted(kwargs.items())), fs.cat_file(path))
+        if key not in parsed:
+            parsed[key] = load_path(path, fs, **kwargs)
+        return copy.deepcopy(parsed[key])
+
     # in the repository, as the command runs: DVC names a stage relative to the working directory
-    with contextlib.chdir(repo), Repo(str(repo)) as dvc_repo:
+    with mock.patch.object(param, "load_path", load_once), contextlib.chdir(repo), Repo(str(repo)) as dvc_repo:
         return set(dvc_repo.status())
 
 
